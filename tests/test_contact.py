@@ -255,6 +255,17 @@ def _material_polygon(curve: BoneCurve, pose, u: NDArray[np.float64]):
 def shapely_overlap(curve_a: BoneCurve, pose_a, curve_b: BoneCurve, pose_b):
     """Oracle overlap ``(area [m^2], list of (area, centroid) per component)``.
 
+    None where the oracle does not apply (:func:`shapely_lenses`).
+    """
+    parts = shapely_lenses(curve_a, pose_a, curve_b, pose_b)
+    if parts is None:
+        return None
+    return sum(g.area for g in parts), [(g.area, np.array(g.centroid.coords[0])) for g in parts]
+
+
+def shapely_lenses(curve_a: BoneCurve, pose_a, curve_b: BoneCurve, pose_b):
+    """Oracle overlap components as shapely polygons.
+
     Returns None when the oracle does not apply: an outline end lies inside the other body, or
     a closure crosses the other polygon's boundary. Otherwise the closures lie outside the other
     polygon, so the overlap is bounded by the two outlines alone.
@@ -275,8 +286,7 @@ def shapely_overlap(curve_a: BoneCurve, pose_a, curve_b: BoneCurve, pose_b):
     ):
         return None
     lens = poly_a.intersection(poly_b)
-    parts = [g for g in getattr(lens, "geoms", [lens]) if g.area > 0]
-    return sum(g.area for g in parts), [(g.area, np.array(g.centroid.coords[0])) for g in parts]
+    return [g for g in getattr(lens, "geoms", [lens]) if g.area > 0]
 
 
 def _total(regions: list[OverlapRegion]) -> tuple[float, NDArray[np.float64]]:

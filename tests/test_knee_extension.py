@@ -1,5 +1,7 @@
 """Knee extension (thesis chapter VI): starting equilibrium, full-extension event, convergence."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -10,9 +12,11 @@ from kneesim.exercises.knee_extension import (
     run_knee_extension,
     solve_extension_equilibrium,
 )
+from kneesim.model.assemble import initial_state
 from kneesim.model.integrate import SolverOptions
-from kneesim.model.kernel import FIB_FORCE, QF_WRAPPED
-from kneesim.model.knee import resolve_strengths
+from kneesim.model.kernel import FIB_FORCE, QF_WRAPPED, evaluate
+from kneesim.model.knee import build_knee_model, resolve_strengths
+from kneesim.parameters import load_parameter_set
 
 SETTINGS = KneeExtensionSettings()
 TENDON = 10
@@ -79,3 +83,54 @@ def test_acl_deficient_extension_runs(knee, equilibrium):
     intact = run(knee, equilibrium, 1e-6)
     acl = [knee.fibre_index(f) for f in ("ACLant", "ACLpos")]
     assert r.fibre[:, acl, FIB_FORCE].max() < 0.2 * intact.fibre[:, acl, FIB_FORCE].max()
+
+
+def test_starting_support_balances_the_pose_and_is_withdrawn(knee, equilibrium):
+    strengths = resolve_strengths({})
+    held = knee_extension_model(knee, strengths, False, equilibrium, SETTINGS)
+    sudden = replace(SETTINGS, release_s=0.0)
+    unheld = knee_extension_model(knee, strengths, False, equilibrium, sudden)
+    y0 = initial_state(held, {"femur": equilibrium.femur_pose, "tibia": equilibrium.tibia_pose,
+                              "patella": equilibrium.patella_pose})  # fmt: skip
+    s_held, s_unheld = held.scratch(), unheld.scratch()
+    evaluate(unheld.data, s_unheld, 0.0, y0)
+    assert np.max(np.abs(s_unheld.qdd)) > 10.0  # released at once, the tibia accelerates
+    evaluate(held.data, s_held, 0.0, y0)
+    np.testing.assert_allclose(s_held.qdd, 0.0, atol=1e-9)  # held: at rest in equilibrium
+    # halfway through the C2 ramp (e = 1/2) half the support of the free bodies is left
+    evaluate(held.data, s_held, SETTINGS.release_s / 2, y0)
+    free = [held.body_names.index(b) for b in ("tibia", "patella")]
+    np.testing.assert_allclose(s_held.wrench[free], s_unheld.wrench[free] / 2, rtol=1e-9,
+                               atol=1e-9)  # fmt: skip
+    for t in (SETTINGS.release_s, 1.0):  # withdrawn: both models are the same
+        evaluate(held.data, s_held, t, y0)
+        evaluate(unheld.data, s_unheld, t, y0)
+        np.testing.assert_array_equal(s_held.qdd, s_unheld.qdd)
+
+
+def high_frequency_rms(time_s, values, window_s=0.01):
+    """RMS of ``values`` minus its moving average over ``window_s`` (content above ~1/window)."""
+    k = int(round(window_s / (time_s[1] - time_s[0])))
+    mean = np.convolve(values, np.ones(k) / k, mode="same")
+    return float(np.sqrt(np.mean((values - mean)[k:-k] ** 2)))
+
+
+def test_damped_gentle_start_is_smooth_without_filtering():
+    # the thesis's set-up (undamped, sudden release) rings; contact damping plus the gentle
+    # start removes most of the ripple of the raw patello-femoral and tibio-femoral forces
+    ripple = {}
+    for label, beta, release in (("thesis", 0.0, 0.0), ("damped", 10.0, 0.05)):
+        params, profiles, _ = load_parameter_set(overrides={
+            "contact.tibiofemoral.damping_s_per_m": beta,
+            "contact.patellofemoral.damping_s_per_m": beta})  # fmt: skip
+        knee = build_knee_model(params, profiles)
+        settings = KneeExtensionSettings(release_s=release, sample_interval_s=5e-4)
+        eq = solve_extension_equilibrium(knee, resolve_strengths({}), settings)
+        model = knee_extension_model(knee, resolve_strengths({}), True, eq, settings)
+        r = run_knee_extension(model, eq, settings, SolverOptions(rtol=1e-6, atol=1e-9))
+        assert r.reached_full_extension
+        pf = np.hypot(*r.contact[:, 1, :2].T) + np.hypot(*r.contact[:, 2, :2].T)
+        tf = np.hypot(*r.contact[:, 0, :2].T)
+        ripple[label] = [high_frequency_rms(r.time_s, f) for f in (pf, tf)]
+    thesis, damped = np.array(ripple["thesis"]), np.array(ripple["damped"])
+    assert np.all(damped < 0.4 * thesis), ripple

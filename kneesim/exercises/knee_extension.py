@@ -9,12 +9,17 @@ Starting pose (solved first, as the thesis did, sections 6.3-6.4): the femur and
 take the seated equilibrium with the hip and the ankle pinned (thesis 5.4), then the patella
 pose (x, y, theta) is solved so that the net force and moment on it vanish under the table's
 quadriceps force at the start flexion (default 90 deg), the patellar tendon, the
-patello-femoral contact and gravity. At ``t = 0`` the ankle is released; with the shank free
-there is no equilibrium at 90 deg under a pulling quadriceps, so the release excites a small
-rocking of the tibia (README, "Contact damping"). The quadriceps preload ``F_pre`` is the
-table value at the start flexion; the kernel's C2 ramp over ``ramp_s`` (default 0) can blend
-from it to the table as the knee moves. The run stops when the knee flexion reaches 0 (full
-extension, an event located to within ``event_tol_rad``) or at ``max_duration_s``.
+patello-femoral contact and gravity. With the shank free there is no equilibrium at 90 deg
+under a pulling quadriceps, so at ``t = 0`` the ankle support has to go. The thesis let go
+at once, which rings the tibia on its ligaments at 75-85 Hz (the ripple it filtered away).
+Here, by default, the tibia and the patella start held by the support wrench that balances
+them exactly (the negative of their net wrench at the start) and the support is withdrawn
+by a C2 ramp over ``release_s`` (default 50 ms, four periods of that rocking), so the run
+starts from rest in equilibrium and the release excites almost nothing; ``release_s = 0``
+is the thesis's sudden release. The quadriceps preload ``F_pre`` is the table value at the
+start flexion; the kernel's C2 ramp over ``ramp_s`` (default 0) can blend from it to the
+table as the knee moves. The run stops when the knee flexion reaches 0 (full extension, an
+event located to within ``event_tol_rad``) or at ``max_duration_s``.
 """
 
 from __future__ import annotations
@@ -63,6 +68,10 @@ EVENT_MAX_ITERATIONS = 60
 EQUILIBRIUM_FORCE_TOL_N = 1e-6
 #: Moment-to-force scale in the residual [m] (the size of the joint).
 MOMENT_SCALE_M = 0.05
+#: Default withdrawal time of the starting support [s]: four periods of the 75-85 Hz tibial
+#: rocking a sudden release excites (measured, README "Gentle start"), so the C2 ramp's
+#: spectrum there is negligible, and about a tenth of the 0.44 s default extension.
+DEFAULT_RELEASE_S = 0.05
 
 
 @dataclass(frozen=True)
@@ -71,6 +80,7 @@ class KneeExtensionSettings:
 
     start_flexion_rad: float = np.pi / 2
     ramp_s: float = 0.0
+    release_s: float = DEFAULT_RELEASE_S
     sample_interval_s: float = 2e-3
     max_duration_s: float = 3.0
     event_tol_rad: float = 1e-6
@@ -145,7 +155,8 @@ def solve_extension_equilibrium(
     (:func:`~kneesim.exercises.seated.solve_seated_equilibrium`, thesis 5.4); the patella
     pose (x, y, theta) is then solved so that the net force and moment on it vanish under
     the quadriceps force of the table at the start flexion, the patellar tendon, the
-    patello-femoral contact and gravity. At ``t = 0`` the ankle is released.
+    patello-femoral contact and gravity.
+    At ``t = 0`` the ankle support starts to be withdrawn (:func:`knee_extension_model`).
 
     Continuation in flexion: the first patella solve is at :data:`CONTINUATION_START_RAD`,
     where it rests on the trochlea near its reference pose; each further step of
@@ -210,10 +221,27 @@ def knee_extension_model(
     knee: KneeModel, strengths: np.ndarray, viscoelastic: bool,
     equilibrium: ExtensionEquilibrium, settings: KneeExtensionSettings,
 ) -> AssembledModel:  # fmt: skip
-    """Femur fixed at its seated pose; tibia and patella free; quadriceps from the preload."""
-    mounts = {"femur": Fixed(tuple(equilibrium.femur_pose)), "tibia": Free(), "patella": Free()}
+    """Femur fixed at its seated pose; tibia and patella free, held by the starting support.
+
+    The support of each free body is the negative of its net wrench in the starting pose, so
+    all accelerations vanish at ``t = 0``; it is withdrawn over ``settings.release_s``.
+    """
     drive = _drive(knee, settings, equilibrium.preload_n, settings.ramp_s)
-    return assemble(knee, mounts, strengths, viscoelastic, quadriceps=drive)
+    fixed = Fixed(tuple(equilibrium.femur_pose))
+    unheld = assemble(knee, {"femur": fixed, "tibia": Free(), "patella": Free()}, strengths,
+                      viscoelastic, quadriceps=drive)  # fmt: skip
+    if settings.release_s <= 0.0:
+        return unheld
+    scratch = unheld.scratch()
+    evaluate(unheld.data, scratch, 0.0, _start_state(unheld, equilibrium))
+    held = {body: Free(tuple(-scratch.wrench[unheld.body_names.index(body)]),
+                       settings.release_s) for body in ("tibia", "patella")}  # fmt: skip
+    return assemble(knee, {"femur": fixed, **held}, strengths, viscoelastic, quadriceps=drive)
+
+
+def _start_state(model: AssembledModel, equilibrium: ExtensionEquilibrium) -> np.ndarray:
+    return initial_state(model, {"femur": equilibrium.femur_pose, "tibia": equilibrium.tibia_pose,
+                                 "patella": equilibrium.patella_pose})  # fmt: skip
 
 
 def _flexion(model: AssembledModel, y: np.ndarray) -> np.ndarray:
@@ -230,8 +258,7 @@ def run_knee_extension(
 ) -> KneeExtensionResult:
     """Integrate from the equilibrium until full extension (flexion 0) or the time limit."""
     start = time.perf_counter()
-    y = initial_state(model, {"femur": equilibrium.femur_pose, "tibia": equilibrium.tibia_pose,
-                              "patella": equilibrium.patella_pose})  # fmt: skip
+    y = _start_state(model, equilibrium)
     scratch = model.scratch()
     dt = settings.sample_interval_s
     chunk = 50
@@ -330,6 +357,9 @@ class KneeExtensionBlock(BaseModel):
     quadriceps_csv: str | None = Field(
         None, description="CSV with header flexion_deg,force_n, relative to the scenario"
     )
+    release_s: float = Field(DEFAULT_RELEASE_S, ge=0.0, le=1.0,
+                             description="withdrawal time of the starting support [s]; "
+                                         "0 = sudden release, as the thesis")  # fmt: skip
     smoothing: bool = Field(False, description="also store robust-LOESS smoothed outputs")
     smoothing_span: float = Field(0.3, gt=0.0, le=1.0, description="LOESS span [-] (rloess)")
 
@@ -353,6 +383,6 @@ def extension_settings_from_block(block: KneeExtensionBlock,
     return KneeExtensionSettings(
         start_flexion_rad=float(np.deg2rad(block.start_flexion_deg)),
         sample_interval_s=block.sample_interval_s, max_duration_s=block.max_duration_s,
-        table_flexion_rad=None if angles is None else tuple(angles),
+        release_s=block.release_s, table_flexion_rad=None if angles is None else tuple(angles),
         table_force_n=None if forces is None else tuple(forces),
     )  # fmt: skip

@@ -59,7 +59,16 @@ class Pinned:
 
 @dataclass(frozen=True)
 class Free:
-    """Body free in the plane."""
+    """Body free in the plane, optionally held at first by a support that is withdrawn.
+
+    The support is a wrench at the centre of mass, ``(F_x, F_y, M_G)`` [N, N, N m] in the
+    global frame, scaled by ``1 - e(t)`` with ``e`` the C2 ramp over ``release_s``: the body
+    starts held and is let go smoothly, so the release excites no vibration (with
+    ``release_s = 0`` there is no support).
+    """
+
+    support: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    release_s: float = 0.0
 
 
 Mount = Fixed | Pinned | Free
@@ -187,7 +196,7 @@ def _body_arrays(knee: KneeModel, mounts: dict[str, Mount], body_names: tuple[st
     q_index = np.zeros(nb, dtype=np.int64)
     mass, inertia = np.zeros(nb), np.zeros(nb)
     pin_local, pin_base, pin_amp = np.zeros((nb, 2)), np.zeros((nb, 2)), np.zeros((nb, 2))
-    pin_drive, fixed_pose = np.zeros((nb, 2)), np.zeros((nb, 3))
+    pin_drive, fixed_pose, support = np.zeros((nb, 2)), np.zeros((nb, 3)), np.zeros((nb, 4))
     for b, body in enumerate(body_names):
         rb = knee.bodies[body]
         mass[b], inertia[b] = rb.mass_kg, rb.inertia_kg_m2
@@ -205,13 +214,14 @@ def _body_arrays(knee: KneeModel, mounts: dict[str, Mount], body_names: tuple[st
             names.append(f"{body}.theta")
         elif isinstance(mount, Free):
             kind[b] = FREE
+            support[b] = (*mount.support, mount.release_s)
             names += [f"{body}.x", f"{body}.y", f"{body}.theta"]
         else:  # pragma: no cover - the Mount union is closed
             raise TypeError(f"unknown mount {mount!r}")
     arrays = dict(
         body_kind=kind, body_q_index=q_index, body_mass=mass, body_inertia=inertia,
         pin_local=pin_local, pin_base=pin_base, pin_amplitude=pin_amp, pin_drive=pin_drive,
-        fixed_pose=fixed_pose,
+        fixed_pose=fixed_pose, body_support=support,
     )  # fmt: skip
     return names, arrays
 

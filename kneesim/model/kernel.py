@@ -12,7 +12,8 @@ ligaments and contact), the mass matrix is block-diagonal per body and the thesi
   ``M_P`` the moment of all applied forces about the pin point (Euler's equation about an
   accelerating point). The pin reaction is ``R = m Gdd - F``.
 
-Applied forces: gravity at each centre of mass; ligament and tendon fibres between any two
+Applied forces: gravity at each centre of mass; a support wrench withdrawn smoothly from
+a free body (the gentle start of the knee extension); ligament and tendon fibres between any two
 bodies (thesis Eqs. 32-39, 41; the patellar tendon of 4.5.9 is one more fibre); deformable
 contact between any pairs of body outlines (section 4.8: tibio-femoral, and patello-femoral
 when the patella is a body). Which bodies, fibres and pairs exist is data (KernelData).
@@ -34,6 +35,10 @@ from kneesim.forces.contact import (
     FIELD_AREA,
     FIELD_CENTROID_X,
     FIELD_CENTROID_Y,
+    FIELD_CHORD_END_X,
+    FIELD_CHORD_END_Y,
+    FIELD_CHORD_START_X,
+    FIELD_CHORD_START_Y,
     FIELD_NORMAL_X,
     FIELD_NORMAL_Y,
     MAX_REGIONS,
@@ -50,9 +55,15 @@ FIXED, PINNED, FREE = 0, 1, 2
 FIB_LENGTH, FIB_STRAIN, FIB_STRAIN_RATE, FIB_ELASTIC, FIB_ALPHA, FIB_FORCE, FIB_CLIPPED = range(7)
 FIBRE_FIELDS = 7
 # Columns of the per-contact detail array: force on body A (x, y), total area, point (x, y)
-# (force-weighted centroid), number of regions, penetration rate at the point.
-CON_FX, CON_FY, CON_AREA, CON_PX, CON_PY, CON_REGIONS, CON_RATE = range(7)
-CONTACT_FIELDS = 7
+# (force-weighted centroid), number of regions, penetration rate at the point, damping
+# couple on body A [N m].
+CON_FX, CON_FY, CON_AREA, CON_PX, CON_PY, CON_REGIONS, CON_RATE, CON_COUPLE = range(8)
+CONTACT_FIELDS = 8
+#: Second moment of an overlap region about its centroid along the chord, per unit area and
+#: squared chord length: ``J = A l^2 / 20``, exact for a parabolic lens (the leading-order
+#: shape of the overlap of two smooth curves): depth ``h (1 - 4 s^2 / l^2)`` gives
+#: ``A = 2 h l / 3`` and ``J = h l^3 / 30`` [-].
+LENS_SECOND_MOMENT_FACTOR = 1.0 / 20.0
 # Columns of the viscoelastic table: enabled flag, C0..C3, rate_min, rate_max.
 VISCO_FIELDS = 7
 # Quadriceps: body indices (enabled flag, patella, femur, tibia); geometry (base x, y in the
@@ -80,6 +91,9 @@ class KernelData(NamedTuple):
     pin_amplitude: np.ndarray  # (nb, 2) m, excitation amplitude vector of the pin point
     pin_drive: np.ndarray  # (nb, 2): angular frequency [rad/s], ramp duration [s]
     fixed_pose: np.ndarray  # (nb, 3) CoM pose of FIXED bodies [m, m, rad]
+    # (nb, 4): support wrench at the CoM (F_x, F_y [N], M_G [N m]) withdrawn over the last
+    # column's duration [s] by 1 - e(t) (C2 ramp); duration 0 means no support.
+    body_support: np.ndarray
     gravity: np.ndarray  # (2,) m/s^2
     fibre_body: np.ndarray  # (nl, 2) int64: body of insertion A, body of insertion B
     fibre_insertion: np.ndarray  # (nl, 4) m: A (x, y) and B (x, y) in CoM frames
@@ -151,6 +165,16 @@ def smooth_ramp(t, ramp):
         return 1.0
     x = max(t, 0.0) / ramp
     return x * x * x * (10.0 - 15.0 * x + 6.0 * x * x)
+
+
+@numba.njit(cache=True, inline="always")
+def add_support(data, t, b, wrench):
+    """Support wrench of body ``b`` scaled by ``1 - e(t)``: full at 0, gone after release."""
+    release = data.body_support[b, 3]
+    if release > 0.0 and t < release:
+        held = 1.0 - smooth_ramp(t, release)
+        for k in range(3):
+            wrench[b, k] += held * data.body_support[b, k]
 
 
 @numba.njit(cache=True, inline="always")
@@ -259,10 +283,18 @@ def curve_overlap(ca, pose_a, cb, pose_b, out):
 
 @numba.njit(cache=True, inline="always")
 def add_contact_forces(data, pose, velocity, wrench, contact_out, regions):
-    """Deformable contact ``F = k A (1 + beta v_n)`` per overlap region (section 4.8).
+    """Deformable contact per overlap region (section 4.8), optionally damped.
 
-    ``v_n`` is the penetration rate at the region's centroid; ``F`` is clipped at zero so
-    damping can only dissipate and never pulls the bodies together.
+    Elastic: ``F = k A`` along the region's normal at its centroid (the thesis's law).
+    Damping (``beta > 0``): the overlap as an elastic foundation with the Hunt-Crossley-type
+    line load ``q(s) = k delta(s) (1 + beta ddelta/dt(s))`` along the chord. The relative
+    motion is rigid, so the penetration rate is linear along the chord and the integral
+    gives a force ``k beta A v_n`` (``v_n`` the penetration rate at the centroid) and a
+    couple ``-k beta J (omega_A - omega_B)`` on A about the centroid (``J`` the region's
+    second moment along the chord, :data:`LENS_SECOND_MOMENT_FACTOR`). When the damping
+    would pull (``1 + beta v_n < 0``) force and couple are scaled down together until the
+    normal force is zero, so the damping only ever dissipates and never pulls the bodies
+    together.
     """
     for c in range(len(data.contact_law)):
         a, b = data.contact_body[c, 0], data.contact_body[c, 1]
@@ -279,15 +311,27 @@ def add_contact_forces(data, pose, velocity, wrench, contact_out, regions):
             vxa, vya = velocity_at(pose, velocity, a, cx, cy)
             vxb, vyb = velocity_at(pose, velocity, b, cx, cy)
             penetration_rate = -((vxa - vxb) * nx + (vya - vyb) * ny)
-            force = max(k * area * (1.0 + beta * penetration_rate), 0.0)
+            damping = beta * penetration_rate
+            # scale of the damping part: 1, or what brings the normal force down to zero
+            scale = 1.0 if damping >= -1.0 else -1.0 / damping
+            force = k * area * (1.0 + scale * damping)
+            couple = 0.0
+            if beta > 0.0:
+                chord2 = (regions[r, FIELD_CHORD_END_X] - regions[r, FIELD_CHORD_START_X]) ** 2 \
+                    + (regions[r, FIELD_CHORD_END_Y] - regions[r, FIELD_CHORD_START_Y]) ** 2
+                second_moment = LENS_SECOND_MOMENT_FACTOR * area * chord2
+                couple = -scale * k * beta * second_moment * (velocity[a, 2] - velocity[b, 2])
             add_point_force(wrench, pose, a, cx, cy, force * nx, force * ny)
             add_point_force(wrench, pose, b, cx, cy, -force * nx, -force * ny)
+            wrench[a, 2] += couple
+            wrench[b, 2] -= couple
             out[CON_FX] += force * nx
             out[CON_FY] += force * ny
             out[CON_AREA] += area
             out[CON_PX] += force * cx
             out[CON_PY] += force * cy
             out[CON_RATE] += force * penetration_rate
+            out[CON_COUPLE] += couple
             weight += force
         out[CON_REGIONS] = n
         if weight > 0.0:
@@ -359,6 +403,7 @@ def evaluate(data, scratch, t, y):
         wrench[b, 0] = data.body_mass[b] * data.gravity[0]
         wrench[b, 1] = data.body_mass[b] * data.gravity[1]
         wrench[b, 2] = 0.0
+        add_support(data, t, b, wrench)
     add_fibre_forces(data, pose, velocity, wrench, scratch.fibre)
     add_contact_forces(data, pose, velocity, wrench, scratch.contact, scratch.regions)
     add_quadriceps_force(data, t, pose, velocity, wrench, scratch.quad)

@@ -74,6 +74,7 @@ def write_knee_extension(g: h5py.Group, r: KneeExtensionResult, smoothing_span: 
     g.attrs["fibres"] = ",".join(FIBRE_NAMES)
     g.attrs["start_flexion_rad"] = r.equilibrium.flexion_rad
     g.attrs["preload_n"] = r.equilibrium.preload_n
+    g.attrs["release_s"] = r.settings.release_s  # withdrawal of the starting support [s]
     g.attrs["wall_time_s"] = r.stats.get("wall_time_s", np.nan)
     write(g, "time", r.time_s, "s")
     write(g, "knee_flexion", r.flexion_rad, "rad", "theta_femur - theta_tibia")

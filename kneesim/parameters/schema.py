@@ -55,7 +55,9 @@ class ViscoelasticSpec(_Strict):
 
 class ContactPairSpec(_Strict):
     stiffness_n_per_m2: float = Field(gt=0, description="k of F = k A [N/m^2]")
-    damping_s_per_m: float = Field(ge=0, description="beta of F = k A (1 + beta v_n) [s/m]")
+    damping_s_per_m: float = Field(
+        ge=0, description="beta of the line load k delta (1 + beta d(delta)/dt) [s/m]; 0 = undamped"
+    )
 
 
 class ContactSpec(_Strict):

@@ -93,8 +93,9 @@ contact:
     # 0.6e8-4e8 N/m^2 range derived from the lenhart2015 cartilage (E = 5 MPa, nu = 0.45,
     # h = 3-6 mm, width 20-60 mm), see README "Calibration".
     stiffness_n_per_m2: 0.6e8
-    # Hunt-Crossley-type damping F = k A (1 + beta v_n), v_n = penetration rate; 0 = the
-    # thesis's undamped contact.
+    # Damping: elastic-foundation Hunt-Crossley line load k delta (1 + beta d(delta)/dt),
+    # i.e. a force k beta A v_n and a couple -k beta J omega_rel (README "Gentle start and
+    # contact damping") [s/m]; 0 = the thesis's undamped contact.
     damping_s_per_m: 0.0
   patellofemoral:
     # Patella (curve `patella`) on the femoral trochlea (curve `femur_trochlea`), same law.
