@@ -109,8 +109,37 @@ def _format_peaks(peaks: list[dict]) -> str:
     return ", ".join(parts) or "none"
 
 
+def print_extension_summary(summary) -> None:
+    """Knee-extension sweep: per case the time to full extension and the peak forces."""
+    table = Table(title="knee extension: time to full extension t_full \\[s], peak forces "
+                  "\\[N] of the ACL, PCL, tibio-femoral (TF) and patello-femoral (PF) "
+                  "contact")  # fmt: skip
+    for col in ("condition", "model", "status", "t_full", "ACL", "PCL", "TF", "PF"):
+        table.add_column(col, no_wrap=True)
+    for row in summary.extension_rows:
+        t = f"{row['t_end_s']:.4g}" if row["reached_full_extension"] else "not reached"
+        peaks = [f"{row[k]:.1f}" if k in row else "-"
+                 for k in ("peak_ACL_n", "peak_PCL_n", "peak_tf_n", "peak_pf_n")]  # fmt: skip
+        table.add_row(row["condition"], row["model"], row["status"], t, *peaks)
+    console.print(table)
+    _print_failures(summary)
+
+
+def _print_failures(summary) -> None:
+    if summary.failures:
+        failed = Table(title=f"{len(summary.failures)} failed cases")
+        for col in ("case", "condition, model, frequency", "message"):
+            failed.add_column(col, overflow="fold")
+        for row in summary.failures:
+            failed.add_row(row["case"], row["label"], row["message"])
+        console.print(failed)
+
+
 def print_sweep_summary(summary) -> None:
     """Peaks beside the linearised modes per condition and model; then the failures."""
+    if summary.extension_rows:
+        print_extension_summary(summary)
+        return
     table = Table(title="resonances (peaks refined by quadratic interpolation) and "
                   "linearised modes")  # fmt: skip
     for col in ("condition", "model", "swept peak: f [Hz] (height)",
@@ -129,13 +158,7 @@ def print_sweep_summary(summary) -> None:
             table.add_row(cond, model, text, _format_modes(modes) + extra,
                           lin if model == "viscoelastic" else "-")  # fmt: skip
     console.print(table)
-    if summary.failures:
-        failed = Table(title=f"{len(summary.failures)} failed cases")
-        for col in ("case", "condition, model, frequency", "message"):
-            failed.add_column(col, overflow="fold")
-        for row in summary.failures:
-            failed.add_row(row["case"], row["label"], row["message"])
-        console.print(failed)
+    _print_failures(summary)
 
 
 def _run_sweep_cli(scenario, source: str, output: Path | None, execution, resume: bool) -> None:
@@ -192,6 +215,9 @@ def _grid_scenario(scenario: Path | None, ligament, strength, frequencies, model
         source = str(scenario)
     else:
         base, source = SweepScenario(), "command line"
+    if frequencies and base.exercise != "nervous_leg":
+        raise KneesimUserError(f"--frequencies applies to the nervous-leg test, not to "
+                               f"{base.exercise}; leave it out", key="--frequencies")  # fmt: skip
     return with_overrides(
         base, source, ligaments=ligament or None, strengths=strength or None,
         frequencies_hz=parse_frequencies(frequencies) if frequencies else None,
@@ -231,7 +257,8 @@ def sweep(
     save_histories: Annotated[bool, typer.Option(
         "--save-histories", help="store full time histories of every case")] = False,
 ) -> None:  # fmt: skip
-    """Ligament-deficiency x ligament-model x frequency sweep of the nervous-leg test."""
+    """Ligament-deficiency x ligament-model sweep: of the nervous-leg test over frequencies,
+    or of the knee extension with --scenario scenarios/knee_extension.yaml."""
     from kneesim.study.sweep import ExecutionSettings
 
     try:

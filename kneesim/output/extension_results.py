@@ -138,14 +138,21 @@ def plot_knee_extension(g: h5py.Group, base: Path) -> list[Path]:
                 y = src[name][:]
                 y = np.rad2deg(y) if col == "deg" else (y[:, col] if isinstance(col, int) else y)
                 ax.plot(flex, y, style, lw=1.2 if suffix else 1.0, label=label + suffix)
-        ax.set_xlabel("knee flexion [deg]")
-        ax.set_ylabel(ylabel)
-        ax.invert_xaxis()  # extension runs from 90 deg to 0
-        ax.grid(alpha=0.3)
         ax.legend()
-        fig.tight_layout()
-        out = base.with_name(f"{base.name}_{tag}.png")
-        fig.savefig(out, dpi=110)
-        plt.close(fig)
-        written.append(out)
+        written.append(save_flexion_figure(fig, ax, ylabel, base, tag))
     return written
+
+
+def save_flexion_figure(fig, ax, ylabel: str, base: Path, tag: str) -> Path:
+    """Label an against-knee-flexion figure, save it as ``<base>_<tag>.png`` and close it."""
+    import matplotlib.pyplot as plt
+
+    ax.set_xlabel("knee flexion [deg]")
+    ax.set_ylabel(ylabel)
+    ax.invert_xaxis()  # extension runs from the start flexion to 0
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    out = base.with_name(f"{base.name}_{tag}.png")
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out

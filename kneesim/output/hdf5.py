@@ -33,6 +33,27 @@ def write(group: h5py.Group, name: str, data, units: str, description: str = "",
     return ds
 
 
+def string_array(values) -> np.ndarray:
+    """Variable-length UTF-8 strings for h5py."""
+    return np.array(list(values), dtype=h5py.string_dtype())
+
+
+def write_scale(group: h5py.Group, name: str, values, units: str, description: str = ""):
+    """A dataset that is also an HDF5 dimension scale named ``name``."""
+    ds = write(group, name, values, units, description)
+    ds.make_scale(name)
+    return ds
+
+
+def write_dims(group: h5py.Group, name: str, data, units: str, scales, description: str = "",
+                    **attrs):  # fmt: skip
+    """A dataset whose axes hang on the dimension-scale datasets ``scales``, in order."""
+    ds = write(group, name, data, units, description, **attrs)
+    for axis, scale in enumerate(scales):
+        ds.dims[axis].attach_scale(scale)
+    return ds
+
+
 def write_text(group: h5py.Group, name: str, text: str, description: str = ""):
     ds = group.create_dataset(name, data=text, dtype=h5py.string_dtype())
     ds.attrs["units"] = "1"

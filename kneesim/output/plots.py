@@ -72,12 +72,15 @@ def plot_frequency_response(curves: list[tuple[str, np.ndarray, np.ndarray, str]
 
 def plot_result(path: Path, output: Path | None = None) -> list[Path]:
     """Draw the figures a result file supports; returns the PNG paths written."""
+    from kneesim.output.extension_sweep_results import is_extension_sweep, plot_extension_sweep
     from kneesim.output.sweep_results import is_sweep_result  # sweep plots import this module
     from kneesim.study.plots import plot_sweep
 
     path = Path(path)
     if path.is_file() and is_sweep_result(path):
         return plot_sweep(path, output)
+    if path.is_file() and is_extension_sweep(path):
+        return plot_extension_sweep(path, output)
     base = Path(output) if output is not None else path.with_suffix(".png")
     base.parent.mkdir(parents=True, exist_ok=True)
     written = []

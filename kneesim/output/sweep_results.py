@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import contextlib
 import os
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -43,7 +43,15 @@ import yaml
 from kneesim.analysis.modes import LINEARISATIONS
 from kneesim.errors import KneesimUserError
 from kneesim.model.knee import FIBRE_NAMES
-from kneesim.output.hdf5 import FORMAT_VERSION, atomic_h5, open_for_reading, write
+from kneesim.output.hdf5 import (
+    FORMAT_VERSION,
+    atomic_h5,
+    open_for_reading,
+    string_array,
+    write,
+    write_dims,
+    write_scale,
+)
 from kneesim.output.results import write_equilibrium, write_header
 from kneesim.study.worker import HISTORY_UNITS, CaseRecord, ConditionRecord
 
@@ -52,7 +60,6 @@ STATUS_CODES = {"pending": 0, "ok": 1, "failed": 2}
 STATUS_NAMES = {v: k for k, v in STATUS_CODES.items()}
 #: Modes stored per condition and model: 2 nq eigenvalues at most (nq = 2 bone rotations).
 MAX_MODES = 4
-STR = h5py.string_dtype()
 
 #: Run-table columns written from a CaseRecord: attribute, dataset, units, description.
 RUN_COLUMNS = (
@@ -87,24 +94,6 @@ def history_path(path: Path, case_hash: str) -> Path:
     """Side file holding one case's time histories."""
     path = Path(path)
     return path.with_name(f"{path.stem}.histories") / f"{case_hash}.h5"
-
-
-def _strings(values: Iterable[str]) -> np.ndarray:
-    return np.array(list(values), dtype=STR)
-
-
-def _scale(group: h5py.Group, name: str, values, units: str, description: str = ""):
-    ds = write(group, name, values, units, description)
-    ds.make_scale(name)
-    return ds
-
-
-def _var(group: h5py.Group, name: str, data, units: str, dims: tuple, description: str = "",
-         **attrs):  # fmt: skip
-    ds = write(group, name, data, units, description, **attrs)
-    for axis, scale in enumerate(dims):
-        ds.dims[axis].attach_scale(scale)
-    return ds
 
 
 @dataclass(frozen=True)
@@ -152,46 +141,49 @@ def create_sweep_file(path: Path, layout: SweepLayout, header: dict,
 
 
 def _write_coordinates(f: h5py.File, layout: SweepLayout) -> None:
-    cond = _scale(f, "condition", _strings(layout.conditions), "1", "ligament condition")
-    model = _scale(f, "model", _strings(layout.models), "1", "ligament model")
-    freq = _scale(f, "frequency", np.asarray(layout.frequencies_hz), "Hz", "excitation")
-    fibre = _scale(f, "fibre", _strings(FIBRE_NAMES), "1", "ligament fibre (Table 4 order)")
+    cond = write_scale(f, "condition", string_array(layout.conditions), "1", "ligament condition")
+    model = write_scale(f, "model", string_array(layout.models), "1", "ligament model")
+    freq = write_scale(f, "frequency", np.asarray(layout.frequencies_hz), "Hz", "excitation")
+    fibre = write_scale(f, "fibre", string_array(FIBRE_NAMES), "1",
+                        "ligament fibre (Table 4 order)")  # fmt: skip
     dims = (cond, model, freq)
     nan = np.full(layout.shape, np.nan)
     for _, name, units, description in GRID_VARIABLES:
-        _var(f, name, nan, units, dims, description)
-    _var(f, "steady_state_reached", np.zeros(layout.shape, dtype=np.int8), "1", dims,
+        write_dims(f, name, nan, units, dims, description)
+    write_dims(f, "steady_state_reached", np.zeros(layout.shape, dtype=np.int8), "1", dims,
          "steady state reached (0/1)")  # fmt: skip
-    _var(f, "status", np.zeros(layout.shape, dtype=np.int8), "1", dims, "case status",
+    write_dims(f, "status", np.zeros(layout.shape, dtype=np.int8), "1", dims, "case status",
          flag_values=np.array(list(STATUS_CODES.values()), dtype=np.int8),
          flag_meanings=" ".join(STATUS_CODES))  # fmt: skip
-    _var(f, "amplitude", np.asarray(layout.amplitudes_m), "m", (freq,), "ankle amplitude")
-    _var(f, "strength", layout.strengths, "1", (cond, fibre), "fibre strength fraction")
+    write_dims(f, "amplitude", np.asarray(layout.amplitudes_m), "m", (freq,), "ankle amplitude")
+    write_dims(f, "strength", layout.strengths, "1", (cond, fibre), "fibre strength fraction")
 
 
 def _write_run_table(f: h5py.File, layout: SweepLayout) -> None:
     runs = f.create_group("runs")
-    case = _scale(runs, "case", _strings(layout.case_ids), "1", "case id")
-    fibre = _scale(runs, "fibre", _strings(FIBRE_NAMES), "1", "ligament fibre")
+    case = write_scale(runs, "case", string_array(layout.case_ids), "1", "case id")
+    fibre = write_scale(runs, "fibre", string_array(FIBRE_NAMES), "1", "ligament fibre")
     n = len(layout.case_ids)
     idx = layout.case_grid_index
-    _var(runs, "case_hash", _strings(layout.case_hashes), "1", (case,),
+    write_dims(runs, "case_hash", string_array(layout.case_hashes), "1", (case,),
          "hash of the resolved inputs and kneesim version (--resume key)")  # fmt: skip
-    _var(runs, "condition", _strings(layout.conditions[i] for i in idx[:, 0]), "1", (case,))
-    _var(runs, "model", _strings(layout.models[i] for i in idx[:, 1]), "1", (case,))
-    _var(runs, "frequency", np.asarray(layout.frequencies_hz)[idx[:, 2]], "Hz", (case,))
-    _var(runs, "amplitude", np.asarray(layout.amplitudes_m)[idx[:, 2]], "m", (case,))
+    write_dims(runs, "condition", string_array(layout.conditions[i] for i in idx[:, 0]), "1",
+               (case,))  # fmt: skip
+    write_dims(runs, "model", string_array(layout.models[i] for i in idx[:, 1]), "1", (case,))
+    write_dims(runs, "frequency", np.asarray(layout.frequencies_hz)[idx[:, 2]], "Hz", (case,))
+    write_dims(runs, "amplitude", np.asarray(layout.amplitudes_m)[idx[:, 2]], "m", (case,))
     for attr, name, units, description in RUN_COLUMNS:
         if attr in ("status", "message", "worker"):
-            data = _strings(["pending" if attr == "status" else ""] * n)
+            data = string_array(["pending" if attr == "status" else ""] * n)
         elif attr.startswith("n_") or attr == "steady_state_reached":
             data = np.zeros(n, dtype=np.int64)
         else:
             data = np.full(n, np.nan)
-        _var(runs, name, data, units, (case,), description)
-    _var(runs, "peak_fibre_force", np.full((n, len(FIBRE_NAMES)), np.nan), "N", (case, fibre),
+        write_dims(runs, name, data, units, (case,), description)
+    write_dims(runs, "peak_fibre_force", np.full((n, len(FIBRE_NAMES)), np.nan), "N",
+               (case, fibre),
          "largest force per fibre, whole run")  # fmt: skip
-    _var(runs, "reused", np.zeros(n, dtype=np.int8), "1", (case,), "taken from --resume")
+    write_dims(runs, "reused", np.zeros(n, dtype=np.int8), "1", (case,), "taken from --resume")
 
 
 def _update_counts(f: h5py.File) -> None:
@@ -287,30 +279,31 @@ def write_analysis(path: Path, layout: SweepLayout, peaks: list[dict],
             c, m = p["condition_index"], p["model_index"]
             if not p["at_edge"] and not p["height"] <= top[1][c, m]:
                 top[0][c, m], top[1][c, m] = p["frequency_hz"], p["height"]
-        _var(res, "peak_frequency", top[0], "Hz", dims, "highest interior peak (NaN: none)")
-        _var(res, "peak_height", top[1], "1", dims, "its relative amplitude")
+        write_dims(res, "peak_frequency", top[0], "Hz", dims,
+                   "highest interior peak (NaN: none)")  # fmt: skip
+        write_dims(res, "peak_height", top[1], "1", dims, "its relative amplitude")
         _write_modes(f.create_group("analysis/modes"), layout, modes, primary, dims)
 
 
 def _write_peak_table(res: h5py.Group, peaks: list[dict]) -> None:
-    peak = _scale(res, "peak", np.arange(len(peaks), dtype=np.int64), "1", "peak number")
+    peak = write_scale(res, "peak", np.arange(len(peaks), dtype=np.int64), "1", "peak number")
     columns = (("condition", "1"), ("model", "1"), ("frequency_hz", "Hz"), ("height", "1"),
                ("grid_frequency_hz", "Hz"), ("grid_height", "1"), ("prominence", "1"),
                ("at_edge", "1"))  # fmt: skip
     for name, units in columns:
         values = [p[name] for p in peaks]
-        data = _strings(values) if name in ("condition", "model") else np.asarray(
+        data = string_array(values) if name in ("condition", "model") else np.asarray(
             values, dtype=np.int8 if name == "at_edge" else float)
-        _var(res, name.removesuffix("_hz"), data, units, (peak,))
+        write_dims(res, name.removesuffix("_hz"), data, units, (peak,))
 
 
 def _write_modes(g: h5py.Group, layout: SweepLayout, modes: dict, primary: str, dims) -> None:
     g.attrs["primary_linearisation"] = primary
     g.attrs["method"] = ("eigenvalues of the central-difference Jacobian of the right-hand "
                          "side at the rest state (kneesim.analysis.modes)")  # fmt: skip
-    lin = _scale(g, "linearisation", _strings(LINEARISATIONS), "1",
+    lin = write_scale(g, "linearisation", string_array(LINEARISATIONS), "1",
                  "viscoelastic linearisation (elastic: all equal)")  # fmt: skip
-    mode = _scale(g, "mode", np.arange(MAX_MODES, dtype=np.int64), "1", "by natural frequency")
+    mode = write_scale(g, "mode", np.arange(MAX_MODES, dtype=np.int64), "1", "by natural frequency")
     shape = (*layout.shape[:2], len(LINEARISATIONS), MAX_MODES)
     fields = {"natural_frequency": np.full(shape, np.nan), "damped_frequency":
               np.full(shape, np.nan), "damping_ratio": np.full(shape, np.nan),
@@ -327,7 +320,7 @@ def _write_modes(g: h5py.Group, layout: SweepLayout, modes: dict, primary: str, 
     units = {"natural_frequency": "Hz", "damped_frequency": "Hz", "damping_ratio": "1",
              "oscillatory": "1"}  # fmt: skip
     for name, data in fields.items():
-        _var(g, name, data, units[name], all_dims)
+        write_dims(g, name, data, units[name], all_dims)
 
 
 def finish_sweep_file(path: Path, status: str, wall_time_s: float) -> None:

@@ -8,7 +8,9 @@ sweeps whose grids list the same cases in another order still compare:
   the peak fibre forces per case and fibre; the resonance peaks and the linearised modes
   (primary linearisation) per (condition, model);
 * single-run files (``kneesim run``): their frequency response per frequency, keyed by the
-  run's deficiencies and ligament model.
+  run's deficiencies and ligament model;
+* knee-extension sweeps: per (condition, model) the status, the time the run stopped and
+  the peak ACL, PCL, tibio-femoral and patello-femoral forces.
 
 A numeric value agrees when ``|a - b| <= atol + rtol |b|`` (NaN agrees with NaN); phases
 are compared modulo 2 pi; text values (status) must be equal. A value present in only one
@@ -26,6 +28,7 @@ import yaml
 
 from kneesim.errors import KneesimUserError
 from kneesim.model.knee import FIBRE_NAMES
+from kneesim.output.extension_sweep_results import EXTENSION_SWEEP_FORMAT, extension_rows
 from kneesim.output.hdf5 import open_for_reading
 from kneesim.output.sweep_results import STATUS_NAMES, SWEEP_FORMAT, read_sweep
 from kneesim.study.schema import condition_label
@@ -39,6 +42,8 @@ SWEEP_GRID = ("relative_amplitude", "harmonic_relative_amplitude", "phase",
               "peak_contact_force", "steady_state_reached")  # fmt: skip
 SINGLE_RUN = ("relative_amplitude", "harmonic_relative_amplitude", "phase",
               "steady_state_reached")  # fmt: skip
+#: Per-case values of a knee-extension sweep that are compared.
+EXTENSION_VALUES = ("t_end_s", "peak_ACL_n", "peak_PCL_n", "peak_tf_n", "peak_pf_n")
 
 Key = tuple[str, ...]
 
@@ -118,8 +123,20 @@ def _single_run_values(f: h5py.File) -> dict[tuple[str, Key], float | str]:
     return out
 
 
+def _extension_sweep_values(path: Path) -> dict[tuple[str, Key], float | str]:
+    """Per case of a knee-extension sweep: status, time to extension and peak forces."""
+    out: dict[tuple[str, Key], float | str] = {}
+    for row in extension_rows(path):
+        key = (row["condition"], row["model"])
+        out[("status", key)] = row["status"]
+        for name in EXTENSION_VALUES:
+            if name in row:
+                out[(name, key)] = float(row[name])
+    return out
+
+
 def comparable_values(path: Path) -> dict[tuple[str, Key], float | str]:
-    """All compared values of a sweep or single-run result file."""
+    """All compared values of a sweep, extension-sweep or single-run result file."""
     path = Path(path)
     f = open_for_reading(path)
     with f:
@@ -128,6 +145,8 @@ def comparable_values(path: Path) -> dict[tuple[str, Key], float | str]:
             return _single_run_values(f)
     if fmt == SWEEP_FORMAT:
         return _sweep_values(path)
+    if fmt == EXTENSION_SWEEP_FORMAT:
+        return _extension_sweep_values(path)
     raise KneesimUserError("not a kneesim result or sweep file", source=str(path))
 
 

@@ -36,9 +36,9 @@ from typing import Any, Protocol
 from kneesim.errors import KneesimUserError
 from kneesim.model.knee import KneeModel
 from kneesim.study import worker
-from kneesim.study.worker import CaseTask, ConditionTask
+from kneesim.study.worker import CaseTask, ConditionTask, ExtensionTask
 
-Task = ConditionTask | CaseTask
+Task = ConditionTask | CaseTask | ExtensionTask
 #: Loopback address a local Dask cluster binds to (never another interface).
 LOOPBACK = "127.0.0.1"
 #: Seconds allowed to connect to a Dask scheduler (a refused connection is retried until
@@ -73,6 +73,9 @@ def failed_record(task: Task, message: str):
     if isinstance(task, ConditionTask):
         return worker.ConditionRecord(task.hash, worker.STATUS_FAILED, message, None,
                                       condition_index=task.condition_index)  # fmt: skip
+    if isinstance(task, worker.ExtensionTask):
+        return worker.ExtensionRecord(task.hash, worker.STATUS_FAILED, message,
+                                      index=task.index)  # fmt: skip
     return worker.failed_case(task, message)
 
 

@@ -138,6 +138,10 @@ class SweepSpec(_Strict):
         return self
 
 
+#: Exercises a sweep can run (conditions x models; frequencies for the nervous leg).
+SWEEP_EXERCISES = ("nervous_leg", "knee_extension")
+
+
 class SweepScenario(Scenario):
     """A sweep: the base run settings plus the ``sweep`` grid."""
 
@@ -157,8 +161,9 @@ class SweepScenario(Scenario):
 
     @model_validator(mode="after")
     def _grid_keys_in_sweep(self) -> SweepScenario:
-        if self.exercise != "nervous_leg":
-            raise ValueError("a sweep runs the nervous_leg exercise; set exercise: nervous_leg")
+        if self.exercise not in SWEEP_EXERCISES:
+            raise ValueError(f"a sweep runs one of {', '.join(SWEEP_EXERCISES)}, not "
+                             f"{self.exercise}; set exercise: accordingly")
         for key, where in (("deficiencies", "sweep.conditions[].deficiencies"),
                            ("ligament_model", "sweep.models")):  # fmt: skip
             if key in self.model_fields_set:

@@ -39,6 +39,7 @@ from kneesim.output.sweep_results import (
 )
 from kneesim.runner import solver_options
 from kneesim.study.executors import make_executor
+from kneesim.study.extension_sweep import run_extension_sweep
 from kneesim.study.grid import CaseSpec, SweepGrid, build_grid
 from kneesim.study.schema import SweepScenario
 from kneesim.study.worker import (
@@ -95,6 +96,7 @@ class SweepSummary:
     conditions: tuple[str, ...] = ()
     models: tuple[str, ...] = ()
     linearisation: str = "describing"
+    extension_rows: list[dict] = field(default_factory=list)  # knee-extension sweeps
 
     @property
     def failed(self) -> bool:
@@ -211,12 +213,18 @@ def run_sweep(
     reporter : SweepReporter, optional
         Progress display.
     """
-    start = time.perf_counter()
     reporter = reporter or SilentSweepReporter()
+    execution = execution or ExecutionSettings()
+    if scenario.exercise == "knee_extension":
+        if resume:
+            raise KneesimUserError("--resume applies to nervous-leg sweeps; rerun the "
+                                   "knee-extension sweep without it (its cases take about 1 s)",
+                                   key="--resume")  # fmt: skip
+        return run_extension_sweep(scenario, source, output, execution, reporter)
+    start = time.perf_counter()
     grid = build_grid(scenario, source)
     out = Path(output) if output is not None else Path(scenario.output.path)
     ex_cfg = scenario.sweep.execution
-    execution = execution or ExecutionSettings()
     previous = _previous_cases(out, resume)
     run = _SweepRun(grid, out, reporter)
     reused = []

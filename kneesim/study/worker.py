@@ -20,6 +20,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from kneesim.analysis.modes import LINEARISATIONS, ModalAnalysis, nervous_leg_modes
+from kneesim.exercises.knee_extension import (
+    KneeExtensionResult,
+    KneeExtensionSettings,
+    knee_extension_model,
+    run_knee_extension,
+    solve_extension_equilibrium,
+)
 from kneesim.exercises.nervous_leg import (
     NervousLegResult,
     NervousLegSettings,
@@ -131,6 +138,31 @@ class CaseRecord:
     index: int = -1
 
 
+@dataclass(frozen=True)
+class ExtensionTask:
+    """One knee-extension run (its starting equilibrium is solved in the worker)."""
+
+    index: int
+    hash: str
+    strengths: tuple[float, ...]
+    viscoelastic: bool
+    settings: KneeExtensionSettings
+    options: SolverOptions
+
+
+@dataclass
+class ExtensionRecord:
+    """What an extension task produced: the whole result (None if it failed to start)."""
+
+    hash: str
+    status: str
+    message: str
+    result: KneeExtensionResult | None = None
+    wall_time_s: float = 0.0
+    worker: str = ""
+    index: int = -1
+
+
 def worker_name() -> str:
     """``host:pid`` of this process (stored per case; shows the fan-out)."""
     return f"{socket.gethostname()}:{os.getpid()}"
@@ -158,18 +190,37 @@ def init_worker(knee: KneeModel) -> None:
     warm_up(knee)
 
 
-def run_task_in_worker(task: ConditionTask | CaseTask) -> ConditionRecord | CaseRecord:
+def run_task_in_worker(task: ConditionTask | CaseTask | ExtensionTask):
     """:func:`run_task` with the knee given to :func:`init_worker`."""
     if _WORKER_KNEE is None:
         raise RuntimeError("worker not initialised: call init_worker(knee) first")
     return run_task(_WORKER_KNEE, task)
 
 
-def run_task(knee: KneeModel, task: ConditionTask | CaseTask) -> ConditionRecord | CaseRecord:
-    """Run a condition or case task; any exception becomes a failed record."""
+def run_task(knee: KneeModel, task: ConditionTask | CaseTask | ExtensionTask):
+    """Run a condition, case or extension task; any exception becomes a failed record."""
     if isinstance(task, ConditionTask):
         return solve_condition(knee, task)
+    if isinstance(task, ExtensionTask):
+        return run_extension(knee, task)
     return run_case(knee, task)
+
+
+def run_extension(knee: KneeModel, task: ExtensionTask) -> ExtensionRecord:
+    """Starting equilibrium and the extension run; a failure is recorded, never raised."""
+    start = time.perf_counter()
+    strengths = np.asarray(task.strengths)
+    try:
+        eq = solve_extension_equilibrium(knee, strengths, task.settings)
+        model = knee_extension_model(knee, strengths, task.viscoelastic, eq, task.settings)
+        result = run_knee_extension(model, eq, task.settings, task.options)
+        record = ExtensionRecord(task.hash, result.status, result.message, result)
+    except Exception as exc:  # noqa: BLE001 - isolation: recorded, the sweep goes on
+        record = ExtensionRecord(task.hash, STATUS_FAILED, f"{type(exc).__name__}: {exc}")
+    record.wall_time_s = time.perf_counter() - start
+    record.worker = worker_name()
+    record.index = task.index
+    return record
 
 
 def solve_condition(knee: KneeModel, task: ConditionTask) -> ConditionRecord:

@@ -1,0 +1,143 @@
+"""Sweeps of the knee-extension exercise: ligament conditions x ligament models.
+
+The same sweep scenario as the nervous-leg grid (``sweep.conditions``, ``sweep.models``,
+``sweep.execution``), with ``exercise: knee_extension`` and the base scenario's
+``knee_extension`` block shared by every case. Each case solves its own starting
+equilibrium (the knee differs per condition) and runs to full extension in a worker; the
+file is rewritten atomically after every finished case, so an interrupted sweep keeps what
+it finished. ``kneesim sweep --scenario knee_extension.yaml --ligament ACL --strength 0.05``
+runs the intact reference and the ACL-deficient knee, elastic and viscoelastic.
+
+Cases are compared on a common knee-flexion grid (the start flexion to 0 in 1 degree
+steps): each series is read at the first time the knee passes each angle
+(:mod:`kneesim.output.extension_sweep_results`).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from kneesim.errors import KneesimUserError
+from kneesim.exercises.knee_extension import extension_settings_from_block
+from kneesim.model.knee import resolve_strengths
+from kneesim.output.extension_sweep_results import (
+    create_extension_sweep_file,
+    extension_rows,
+    finish_extension_sweep_file,
+    write_extension_case,
+)
+from kneesim.output.provenance import provenance
+from kneesim.runner import build_knee, solver_options
+from kneesim.study.executors import make_executor
+from kneesim.study.grid import resolved_conditions
+from kneesim.study.hashing import case_hash, condition_hash, knee_fingerprint
+from kneesim.study.schema import SweepScenario
+from kneesim.study.worker import STATUS_FAILED, STATUS_OK, ExtensionTask
+
+#: Seconds between progress checks while cases run.
+POLL_INTERVAL_S = 0.5
+
+
+@dataclass(frozen=True)
+class ExtensionCase:
+    """One case: a condition under one ligament model."""
+
+    task: ExtensionTask
+    case_id: str
+    condition_index: int
+    model_index: int
+    label: str
+
+
+def extension_cases(scenario: SweepScenario, source: str):
+    """Knee, parameter YAML, condition labels, models and the cases of the grid."""
+    base = scenario.base_scenario()
+    knee, parameters_yaml = build_knee(base, Path(source))
+    if not knee.has_patella or knee.quadriceps is None:
+        raise KneesimUserError("knee_extension needs a parameter set with patella, "
+                               "patellar_tendon and quadriceps sections", source=source,
+                               key="parameters.file")  # fmt: skip
+    settings = extension_settings_from_block(base.knee_extension, source)
+    fingerprint = knee_fingerprint(knee, parameters_yaml)
+    models = tuple(scenario.sweep.models)
+    labels, strengths_of = [], []
+    cases: list[ExtensionCase] = []
+    for c, spec in enumerate(resolved_conditions(scenario, source)):
+        strengths = tuple(float(s) for s in resolve_strengths(dict(spec.deficiencies), source))
+        labels.append(spec.label)
+        strengths_of.append(strengths)
+        digest = condition_hash(fingerprint, strengths, settings.start_flexion_rad)
+        for m, model in enumerate(models):
+            options = solver_options(base, model)
+            index = len(cases)
+            task = ExtensionTask(index=index, hash=case_hash(digest, model, settings, options,
+                                                             True),
+                                 strengths=strengths, viscoelastic=model == "viscoelastic",
+                                 settings=settings, options=options)  # fmt: skip
+            cases.append(ExtensionCase(task, f"case_{index:04d}", c, m,
+                                       f"{spec.label}, {model}"))  # fmt: skip
+    return knee, parameters_yaml, tuple(labels), np.array(strengths_of), models, cases
+
+
+def run_extension_sweep(scenario: SweepScenario, source: Path | str, output: Path | None,
+                        execution, reporter):  # fmt: skip
+    """Run every case and write the extension-sweep file; returns a ``SweepSummary``."""
+    from kneesim.study.sweep import SweepSummary
+
+    start = time.perf_counter()
+    source = str(source)
+    knee, parameters_yaml, labels, strengths, models, cases = extension_cases(scenario, source)
+    out = Path(output) if output is not None else Path(scenario.output.path)
+    ex_cfg = scenario.sweep.execution
+    header = {
+        "exercise": "knee_extension",
+        "scenario_yaml": yaml.safe_dump(scenario.model_dump(mode="json"), sort_keys=False),
+        "parameters_yaml": parameters_yaml, "provenance": provenance(),
+        "solver": {f"{m}_{k}": v for m in models
+                   for k, v in zip(("integrator", "rtol", "atol"),
+                                   _solver_triplet(scenario, m), strict=True)},
+    }  # fmt: skip
+    executor = make_executor(knee, execution.executor or ex_cfg.executor,
+                             execution.workers or ex_cfg.workers,
+                             execution.scheduler or ex_cfg.scheduler)  # fmt: skip
+    by_index = {case.task.index: case for case in cases}
+    done, failed, status = 0, 0, "interrupted"
+    summary = SweepSummary(output=out, n_cases=len(cases), executor=executor.description,
+                           conditions=labels, models=models)  # fmt: skip
+    try:
+        create_extension_sweep_file(out, header, labels, strengths, models,
+                                    [(c.case_id, c.task.hash, c.condition_index, c.model_index)
+                                     for c in cases])  # fmt: skip
+        reporter.started(len(cases), 0, executor.description)
+        for case in cases:
+            executor.submit(case.task)
+        while executor.pending:
+            for record in executor.wait(POLL_INTERVAL_S):
+                case = by_index[record.index]
+                write_extension_case(out, case.case_id, record)
+                done += 1
+                if record.status != STATUS_OK:
+                    failed += 1
+                    summary.failures.append({"case": case.case_id, "label": case.label,
+                                             "message": record.message})  # fmt: skip
+                reporter.case_finished(record, case.label, done, failed)
+            reporter.tick(done, failed)
+        status = STATUS_FAILED if failed else STATUS_OK
+    finally:
+        executor.close()
+        summary.n_failed = failed + (len(cases) - done)
+        summary.wall_time_s = time.perf_counter() - start
+        if out.exists():
+            finish_extension_sweep_file(out, status, summary.wall_time_s)
+            summary.extension_rows = extension_rows(out)
+    return summary
+
+
+def _solver_triplet(scenario: SweepScenario, model: str) -> tuple[str, float, float]:
+    opts = solver_options(scenario.base_scenario(), model)
+    return opts.method, opts.rtol, opts.atol
