@@ -138,14 +138,44 @@ def test_cli_sweep_plot_and_compare(tmp_path):
     assert proc.returncode == 0, proc.stdout + proc.stderr
 
 
-@pytest.mark.parametrize("extra, key", [(["-f", "10,20"], "--frequencies"),
-                                        (["--resume"], "--resume")])  # fmt: skip
-def test_cli_rejects_nervous_leg_options(tmp_path, extra, key):
+def test_cli_rejects_the_frequency_option(tmp_path):
     proc = kneesim("sweep", "--scenario", str(ROOT / "scenarios/knee_extension.yaml"),
-                   "-o", str(tmp_path / "x.h5"), *extra)  # fmt: skip
+                   "-o", str(tmp_path / "x.h5"), "-f", "10,20")  # fmt: skip
     assert proc.returncode == 2
-    assert key in proc.stderr and "Traceback" not in proc.stderr
+    assert "--frequencies" in proc.stderr and "Traceback" not in proc.stderr
     assert not (tmp_path / "x.h5").exists()
+
+
+def test_resume_copies_finished_cases_and_runs_the_rest(swept, tmp_path):
+    path, first = swept
+    # an earlier file that finished only the intact case: drop the other one
+    earlier = tmp_path / "earlier.h5"
+    earlier.write_bytes(first.output.read_bytes())
+    with h5py.File(earlier, "a") as f:
+        del f["extension_sweep/cases/case_0001"]
+        f["extension_sweep/runs/status"][1] = "pending"
+    sc, _ = load_sweep_scenario(path)
+    summary = run_sweep(sc, path, earlier, execution=ExecutionSettings(), resume=True)
+    assert summary.n_reused == 1 and not summary.failed
+    with h5py.File(earlier) as f, h5py.File(first.output) as ref:
+        g, r = f["extension_sweep"], ref["extension_sweep"]
+        assert list(g["runs/reused"][:]) == [1, 0]
+        for case in ("case_0000", "case_0001"):  # copied, and rerun: the same numbers
+            np.testing.assert_array_equal(g[f"cases/{case}/fibres/force"][:],
+                                          r[f"cases/{case}/fibres/force"][:])  # fmt: skip
+        np.testing.assert_array_equal(g["fibre_force"][:], r["fibre_force"][:])
+
+
+def test_resume_refuses_a_foreign_file(swept, tmp_path):
+    path, _ = swept
+    other = tmp_path / "other.h5"
+    with h5py.File(other, "w") as f:
+        f.attrs["format"] = "something else"
+    sc, _ = load_sweep_scenario(path)
+    with pytest.raises(KneesimUserError, match="--resume needs an earlier"):
+        run_sweep(sc, path, other, execution=ExecutionSettings(), resume=True)
+    with h5py.File(other) as f:  # left as it was
+        assert f.attrs["format"] == "something else"
 
 
 def test_sweep_of_another_exercise_is_a_user_error(tmp_path):

@@ -7,7 +7,8 @@ interrupted, ``wall_time_s``, provenance; text datasets ``scenario`` and ``param
     ``strength(condition, fibre)`` [1];
     ``runs/``: one row per case (``case_id``, ``hash``, ``condition_index``,
     ``model_index``, ``status``, ``message``, ``reached_full_extension``, ``t_end`` [s],
-    ``wall_time`` [s], ``worker``);
+    ``wall_time`` [s], ``worker``, ``reused`` (1: copied by ``--resume`` from the earlier
+    file, matched by the case hash of :mod:`kneesim.study.hashing`));
     ``cases/<case_id>``: the whole run, in the single-run layout of
     :mod:`kneesim.output.extension_results` (raw series; no smoothing);
     on the common flexion grid (the start flexion, then every :data:`FLEXION_STEP_DEG`
@@ -22,15 +23,18 @@ leaves a valid file with every case finished before the interruption.
 
 from __future__ import annotations
 
+import io
 from pathlib import Path
 
 import h5py
 import numpy as np
 
+from kneesim.errors import KneesimUserError
 from kneesim.model.knee import FIBRE_NAMES, LIGAMENT_FIBRES
 from kneesim.output.extension_results import save_flexion_figure, write_knee_extension
 from kneesim.output.hdf5 import (
     atomic_h5,
+    has_format,
     open_for_reading,
     string_array,
     write,
@@ -91,6 +95,7 @@ def create_extension_sweep_file(path: Path, header: dict, labels, strengths, mod
         write(runs, "t_end", np.full(n, np.nan), "s", "time the run stopped")
         write(runs, "wall_time", np.full(n, np.nan), "s")
         write(runs, "worker", string_array([""] * n), "1")
+        write(runs, "reused", np.zeros(n, dtype=np.int8), "1", "taken from --resume")
         g.create_group("cases")
 
 
@@ -109,6 +114,48 @@ def write_extension_case(path: Path, case_id: str, record) -> None:
         if record.result is not None:
             runs["reached_full_extension"][row] = record.result.reached_full_extension
             runs["t_end"][row] = record.result.time_s[-1]
+
+
+RUN_ROW_FIELDS = ("status", "message", "reached_full_extension", "t_end", "wall_time", "worker")
+
+
+def previous_cases(path: Path) -> h5py.File | None:
+    """An earlier extension-sweep file at ``path``, read into memory (for ``--resume``).
+
+    In memory, so the new file can replace it on disk while finished cases are copied over.
+    None if there is no file; a user error if it is not an extension sweep.
+    """
+    path = Path(path)
+    if not path.exists():
+        return None
+    if not is_extension_sweep(path):
+        raise KneesimUserError("--resume needs an earlier kneesim knee-extension sweep file "
+                               "here; remove it or choose another -o", source=str(path))
+    return h5py.File(io.BytesIO(path.read_bytes()), "r")
+
+
+def finished_hashes(previous: h5py.File) -> dict[str, int]:
+    """Row of every case with status ok in an earlier file, by case hash."""
+    runs = previous[GROUP]["runs"]
+    ids, cases = runs["case_id"].asstr()[:], previous[GROUP]["cases"]
+    return {h: row for row, h in enumerate(runs["hash"].asstr()[:])
+            if runs["status"].asstr()[row] == "ok" and ids[row] in cases}  # fmt: skip
+
+
+def copy_finished_cases(path: Path, previous: h5py.File, reused: list[tuple[str, int]]) -> None:
+    """Copy cases ``(new case_id, row in the earlier file)`` and their run-table rows."""
+    if not reused:
+        return
+    with atomic_h5(path, "a") as f:
+        runs, old_runs = f[GROUP]["runs"], previous[GROUP]["runs"]
+        new_ids = list(runs["case_id"].asstr()[:])
+        for case_id, old_row in reused:
+            old_id = old_runs["case_id"].asstr()[old_row]
+            previous.copy(previous[GROUP]["cases"][old_id], f[GROUP]["cases"], name=case_id)
+            row = new_ids.index(case_id)
+            for name in RUN_ROW_FIELDS:
+                runs[name][row] = old_runs[name][old_row]
+            runs["reused"][row] = 1
 
 
 def first_passage(flexion: np.ndarray, time_s: np.ndarray, grid: np.ndarray) -> np.ndarray:
@@ -179,11 +226,7 @@ def finish_extension_sweep_file(path: Path, status: str, wall_time_s: float) -> 
 
 def is_extension_sweep(path: Path) -> bool:
     """Whether ``path`` is a readable kneesim extension-sweep file."""
-    try:
-        with h5py.File(path, "r") as f:
-            return f.attrs.get("format") == EXTENSION_SWEEP_FORMAT
-    except OSError:
-        return False
+    return has_format(path, EXTENSION_SWEEP_FORMAT)
 
 
 def extension_rows(path: Path) -> list[dict]:

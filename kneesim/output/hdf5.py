@@ -83,6 +83,15 @@ def atomic_h5(path: Path, mode: str = "w") -> Iterator[h5py.File]:
             tmp.unlink()
 
 
+def has_format(path: Path, fmt: str) -> bool:
+    """Whether ``path`` is a readable HDF5 file whose ``format`` attribute is ``fmt``."""
+    try:
+        with h5py.File(path, "r") as f:
+            return f.attrs.get("format") == fmt
+    except OSError:
+        return False
+
+
 def open_for_reading(path: Path) -> h5py.File:
     """Open an HDF5 file read-only; a missing or unreadable file is a user error."""
     path = Path(path)

@@ -46,6 +46,7 @@ from kneesim.model.knee import FIBRE_NAMES
 from kneesim.output.hdf5 import (
     FORMAT_VERSION,
     atomic_h5,
+    has_format,
     open_for_reading,
     string_array,
     write,
@@ -347,11 +348,7 @@ def open_sweep(path: Path) -> Iterator[h5py.File]:
 
 def is_sweep_result(path: Path) -> bool:
     """Whether ``path`` is a readable kneesim sweep file."""
-    try:
-        with h5py.File(path, "r") as f:
-            return f.attrs.get("format") == SWEEP_FORMAT
-    except OSError:
-        return False
+    return has_format(path, SWEEP_FORMAT)
 
 
 @dataclass

@@ -26,9 +26,12 @@ from kneesim.errors import KneesimUserError
 from kneesim.exercises.knee_extension import extension_settings_from_block
 from kneesim.model.knee import resolve_strengths
 from kneesim.output.extension_sweep_results import (
+    copy_finished_cases,
     create_extension_sweep_file,
     extension_rows,
     finish_extension_sweep_file,
+    finished_hashes,
+    previous_cases,
     write_extension_case,
 )
 from kneesim.output.provenance import provenance
@@ -85,8 +88,12 @@ def extension_cases(scenario: SweepScenario, source: str):
 
 
 def run_extension_sweep(scenario: SweepScenario, source: Path | str, output: Path | None,
-                        execution, reporter):  # fmt: skip
-    """Run every case and write the extension-sweep file; returns a ``SweepSummary``."""
+                        execution, reporter, resume: bool = False):  # fmt: skip
+    """Run every case and write the extension-sweep file; returns a ``SweepSummary``.
+
+    With ``resume``, the cases of an earlier file at the output path whose hash matches and
+    whose status is ok are copied instead of run.
+    """
     from kneesim.study.sweep import SweepSummary
 
     start = time.perf_counter()
@@ -105,17 +112,24 @@ def run_extension_sweep(scenario: SweepScenario, source: Path | str, output: Pat
     executor = make_executor(knee, execution.executor or ex_cfg.executor,
                              execution.workers or ex_cfg.workers,
                              execution.scheduler or ex_cfg.scheduler)  # fmt: skip
+    previous = previous_cases(out) if resume else None
+    finished = finished_hashes(previous) if previous is not None else {}
+    reused = [(c.case_id, finished[c.task.hash]) for c in cases if c.task.hash in finished]
     by_index = {case.task.index: case for case in cases}
-    done, failed, status = 0, 0, "interrupted"
-    summary = SweepSummary(output=out, n_cases=len(cases), executor=executor.description,
-                           conditions=labels, models=models)  # fmt: skip
+    done, failed, status = len(reused), 0, "interrupted"
+    summary = SweepSummary(output=out, n_cases=len(cases), n_reused=len(reused),
+                           executor=executor.description, conditions=labels,
+                           models=models)  # fmt: skip
     try:
         create_extension_sweep_file(out, header, labels, strengths, models,
                                     [(c.case_id, c.task.hash, c.condition_index, c.model_index)
                                      for c in cases])  # fmt: skip
-        reporter.started(len(cases), 0, executor.description)
+        if previous is not None:
+            copy_finished_cases(out, previous, reused)
+        reporter.started(len(cases), len(reused), executor.description)
         for case in cases:
-            executor.submit(case.task)
+            if case.task.hash not in finished:
+                executor.submit(case.task)
         while executor.pending:
             for record in executor.wait(POLL_INTERVAL_S):
                 case = by_index[record.index]
@@ -130,6 +144,8 @@ def run_extension_sweep(scenario: SweepScenario, source: Path | str, output: Pat
         status = STATUS_FAILED if failed else STATUS_OK
     finally:
         executor.close()
+        if previous is not None:
+            previous.close()
         summary.n_failed = failed + (len(cases) - done)
         summary.wall_time_s = time.perf_counter() - start
         if out.exists():

@@ -216,11 +216,7 @@ def run_sweep(
     reporter = reporter or SilentSweepReporter()
     execution = execution or ExecutionSettings()
     if scenario.exercise == "knee_extension":
-        if resume:
-            raise KneesimUserError("--resume applies to nervous-leg sweeps; rerun the "
-                                   "knee-extension sweep without it (its cases take about 1 s)",
-                                   key="--resume")  # fmt: skip
-        return run_extension_sweep(scenario, source, output, execution, reporter)
+        return run_extension_sweep(scenario, source, output, execution, reporter, resume)
     start = time.perf_counter()
     grid = build_grid(scenario, source)
     out = Path(output) if output is not None else Path(scenario.output.path)
