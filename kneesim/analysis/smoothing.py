@@ -17,9 +17,13 @@ from __future__ import annotations
 
 import numpy as np
 
-#: Robustness iterations after the first fit (Cleveland 1979 recommends 2). kneesim uses 5,
-#: believed to be the count of MATLAB's smooth(..., 'rloess'); not checked against its source.
-ROBUST_ITERATIONS = 5
+#: Robustness iterations after the first fit: 4, so five fits in all, as MATLAB's
+#: smooth(..., 'rloess'): its documentation ("Smoothing Data", Curve Fitting Toolbox) repeats
+#: the weight-and-refit steps "for a total of five iterations", and the CharAnalysis R
+#: package's char_lowess, written to match MATLAB's smooth(), documents its robust variant
+#: as nIter = 5 in total, 1 initial fit + 4 updates (rdrr.io/cran/CharAnalysis, char_lowess).
+#: Cleveland (1979) recommends 2.
+ROBUST_ITERATIONS = 4
 #: Residual scale of the bisquare: six median absolute residuals.
 BISQUARE_SCALE = 6.0
 
