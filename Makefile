@@ -5,7 +5,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 TEST_STAMP := $(VENV)/.installed-test
 
-.PHONY: demo test venv bench lint viscoelastic-coefficients calibration clean
+.PHONY: demo test venv bench lint viscoelastic-coefficients calibration clean clean-cache
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -43,6 +43,10 @@ viscoelastic-coefficients: $(STAMP)
 
 clean:
 	rm -rf $(VENV) build *.egg-info .pytest_cache .hypothesis
+
+# Remove numba's compiled kernels of every kneesim version (kneesim/_cache.py).
+clean-cache:
+	rm -rf "$${XDG_CACHE_HOME:-$$HOME/.cache}/kneesim"
 
 # Check the default knee against the calibration targets C1-C4 (a few minutes).
 calibration: $(STAMP)
