@@ -7,7 +7,13 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from kneesim.model.kernel import KernelData, Scratch, rhs_into
+from kneesim.model.kernel import (
+    KernelData,
+    Scratch,
+    contact_is_undamped,
+    rhs_into,
+    rhs_into_same_poses,
+)
 from kneesim.solvers import dopri5 as dp
 from kneesim.solvers import rosenbrock23 as rb
 
@@ -109,14 +115,24 @@ def integrate_samples(data, scratch, t0, y0, t_eval, rtol, atol, h_max, max_step
 
 
 @numba.njit(cache=True)
-def _jacobian(data, scratch, t, y, f0, jac, dfdt, work, fwork):
-    """Forward-difference ``df/dy`` and ``df/dt`` at ``(t, y)`` (``f0 = f(t, y)``)."""
+def _jacobian(data, scratch, t, y, f0, contact0, jac, dfdt, work, fwork):
+    """Forward-difference ``df/dy`` and ``df/dt`` at ``(t, y)``.
+
+    ``f0 = f(t, y)`` and ``contact0`` its contact wrench. Columns of the velocities (the
+    second half of ``y``) keep the poses, so without contact damping they reuse
+    ``contact0`` instead of recomputing the overlap (the costliest part of the RHS).
+    """
     n = len(y)
+    nq = n // 2
+    reuse = contact_is_undamped(data)
     for j in range(n):
         step = rb.FD_RELATIVE_STEP * max(abs(y[j]), FD_STATE_FLOOR)
         work[:] = y
         work[j] += step
-        rhs_into(data, scratch, t, work, fwork)
+        if reuse and j >= nq:
+            rhs_into_same_poses(data, scratch, t, work, contact0, fwork)
+        else:
+            rhs_into(data, scratch, t, work, fwork)
         for i in range(n):
             jac[i, j] = (fwork[i] - f0[i]) / step
     step_t = rb.FD_RELATIVE_STEP * max(abs(t), FD_TIME_FLOOR_S)
@@ -133,9 +149,11 @@ def integrate_samples_stiff(data, scratch, t0, y0, t_eval, rtol, atol, h_max, ma
     f0, f1, f2 = np.empty(n), np.empty(n), np.empty(n)
     k1, k2, k3 = np.empty(n), np.empty(n), np.empty(n)
     y1, err, work, fwork, dfdt = np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n)
-    jac = np.empty((n, n))
+    jac, w = np.empty((n, n)), np.empty((n, n))
+    pivots = np.empty(n, dtype=np.int64)
     y, t, t_end, filled, h = _start(samples, t0, y0, t_eval, h_max)
     rhs_into(data, scratch, t, y, f0)
+    contact0 = scratch.contact_wrench.copy()  # contact wrench of f0
     n_rhs, n_acc, n_rej = 1, 0, 0
     status = dp.STATUS_SUCCESS
     need_jacobian = True
@@ -145,23 +163,32 @@ def integrate_samples_stiff(data, scratch, t0, y0, t_eval, rtol, atol, h_max, ma
             break
         h = min(h, h_max, t_end - t)
         if need_jacobian:
-            _jacobian(data, scratch, t, y, f0, jac, dfdt, work, fwork)
+            _jacobian(data, scratch, t, y, f0, contact0, jac, dfdt, work, fwork)
             n_rhs += n + 1
             need_jacobian = False
-        w = np.eye(n) - h * rb.D * jac
+        for i in range(n):
+            for j in range(n):
+                w[i, j] = (1.0 if i == j else 0.0) - h * rb.D * jac[i, j]
+        if not rb.lu_factor(w, pivots):  # singular W: a smaller step makes it near I
+            n_rej += 1
+            h *= dp.FAC_MIN
+            continue
         for i in range(n):
             k1[i] = f0[i] + h * rb.D * dfdt[i]
-        k1[:] = np.linalg.solve(w, k1)
+        rb.lu_solve(w, pivots, k1)
         for i in range(n):
             work[i] = y[i] + 0.5 * h * k1[i]
         rhs_into(data, scratch, t + 0.5 * h, work, f1)
-        k2[:] = np.linalg.solve(w, f1 - k1) + k1
         for i in range(n):
+            k2[i] = f1[i] - k1[i]
+        rb.lu_solve(w, pivots, k2)
+        for i in range(n):
+            k2[i] += k1[i]
             y1[i] = y[i] + h * k2[i]
         rhs_into(data, scratch, t + h, y1, f2)
         for i in range(n):
             k3[i] = f2[i] - rb.E32 * (k2[i] - f1[i]) - 2.0 * (k1[i] - f0[i]) + h * rb.D * dfdt[i]
-        k3[:] = np.linalg.solve(w, k3)
+        rb.lu_solve(w, pivots, k3)
         n_rhs += 2
         finite = True
         for i in range(n):
@@ -174,6 +201,7 @@ def integrate_samples_stiff(data, scratch, t0, y0, t_eval, rtol, atol, h_max, ma
             h *= max(dp.FAC_MIN, dp.SAFETY * e ** (-rb.ERROR_EXPONENT)) if finite else dp.FAC_MIN
             continue
         n_acc += 1
+        contact0[:] = scratch.contact_wrench  # the last evaluation was f2 = f(t + h, y1)
         t_new = t + h
         while filled < len(t_eval) and t_eval[filled] <= t_new:
             rb.dense_value(y, k1, k2, h, (t_eval[filled] - t) / h, samples[filled])

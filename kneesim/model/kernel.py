@@ -125,6 +125,7 @@ class Scratch(NamedTuple):
     reaction: np.ndarray  # (nb, 2) pin reaction force [N]
     qdd: np.ndarray  # (nq,)
     quad: np.ndarray  # (QUAD_FIELDS,)
+    contact_wrench: np.ndarray  # (nb, 3): the contact part of ``wrench``
 
 
 def make_scratch(data: KernelData, nq: int) -> Scratch:
@@ -133,7 +134,7 @@ def make_scratch(data: KernelData, nq: int) -> Scratch:
         np.zeros((nb, 3)), np.zeros((nb, 3)), np.zeros((nb, 3)),
         np.zeros((nl, FIBRE_FIELDS)), np.zeros((nc, CONTACT_FIELDS)),
         np.zeros((MAX_REGIONS, REGION_FIELDS)), np.zeros((nb, 2)), np.zeros(nq),
-        np.zeros(QUAD_FIELDS),
+        np.zeros(QUAD_FIELDS), np.zeros((nb, 3)),
     )  # fmt: skip
 
 
@@ -392,9 +393,11 @@ def accelerations(data, t, q, qd, pose, wrench, qdd, reaction):
             reaction[b, 1] = m * gy - fy
 
 
-@numba.njit(cache=True)
-def evaluate(data, scratch, t, y):
-    """All forces and accelerations at ``(t, y)``; fills every detail array of ``scratch``."""
+@numba.njit(cache=True, inline="always")
+def _evaluate(data, scratch, t, y, contact_wrench, compute_contact):
+    """:func:`evaluate`, with the contact wrench computed into ``contact_wrench`` or, when
+    ``compute_contact`` is false, taken from it (valid while the poses are unchanged and
+    no pair is damped: then contact depends on the poses alone)."""
     nq = len(scratch.qdd)
     q, qd = y[:nq], y[nq:]
     pose, velocity, wrench = scratch.pose, scratch.velocity, scratch.wrench
@@ -405,19 +408,56 @@ def evaluate(data, scratch, t, y):
         wrench[b, 2] = 0.0
         add_support(data, t, b, wrench)
     add_fibre_forces(data, pose, velocity, wrench, scratch.fibre)
-    add_contact_forces(data, pose, velocity, wrench, scratch.contact, scratch.regions)
+    if compute_contact:
+        contact_wrench[:] = 0.0
+        add_contact_forces(data, pose, velocity, contact_wrench, scratch.contact,
+                           scratch.regions)  # fmt: skip
+    for b in range(len(data.body_kind)):
+        for k in range(3):
+            wrench[b, k] += contact_wrench[b, k]
     add_quadriceps_force(data, t, pose, velocity, wrench, scratch.quad)
     accelerations(data, t, q, qd, pose, wrench, scratch.qdd, scratch.reaction)
 
 
 @numba.njit(cache=True)
-def rhs_into(data, scratch, t, y, dydt):
-    """``dy/dt`` of ``y = [q, dq/dt]`` written into ``dydt`` (the hot path)."""
-    evaluate(data, scratch, t, y)
+def evaluate(data, scratch, t, y):
+    """All forces and accelerations at ``(t, y)``; fills every detail array of ``scratch``."""
+    _evaluate(data, scratch, t, y, scratch.contact_wrench, True)
+
+
+@numba.njit(cache=True, inline="always")
+def _derivative(scratch, y, dydt):
     nq = len(scratch.qdd)
     for i in range(nq):
         dydt[i] = y[nq + i]
         dydt[nq + i] = scratch.qdd[i]
+
+
+@numba.njit(cache=True)
+def rhs_into(data, scratch, t, y, dydt):
+    """``dy/dt`` of ``y = [q, dq/dt]`` written into ``dydt`` (the hot path)."""
+    _evaluate(data, scratch, t, y, scratch.contact_wrench, True)
+    _derivative(scratch, y, dydt)
+
+
+@numba.njit(cache=True)
+def rhs_into_same_poses(data, scratch, t, y, contact_wrench, dydt):
+    """:func:`rhs_into` at the poses of an earlier evaluation whose contact wrench is given.
+
+    For Jacobian columns that perturb only velocities: without contact damping the contact
+    depends on the poses alone, so it is not recomputed (:func:`contact_is_undamped`).
+    """
+    _evaluate(data, scratch, t, y, contact_wrench, False)
+    _derivative(scratch, y, dydt)
+
+
+@numba.njit(cache=True)
+def contact_is_undamped(data):
+    """Whether no contact pair has damping (contact forces independent of velocities)."""
+    for c in range(len(data.contact_law)):
+        if data.contact_law[c, 1] != 0.0:
+            return False
+    return True
 
 
 @numba.njit(cache=True)

@@ -35,3 +35,47 @@ def dense_value(y0, k1, k2, h, s, out):
     c2 = s * (s - 2.0 * D) / (1.0 - 2.0 * D)
     for i in range(len(y0)):
         out[i] = y0[i] + h * (c1 * k1[i] + c2 * k2[i])
+
+
+@numba.njit(cache=True)
+def lu_factor(a, pivots):
+    """In-place LU factorisation with partial pivoting (Doolittle): ``P a = L U``.
+
+    ``a`` (n, n) is overwritten by ``L`` (unit diagonal, below) and ``U``; ``pivots[k]`` is
+    the row swapped with row ``k``. Returns False if ``a`` is singular. One factorisation
+    of ``W`` serves the three solves of a step (small ``n``: no LAPACK call overhead).
+    """
+    n = a.shape[0]
+    for k in range(n):
+        p = k
+        for i in range(k + 1, n):
+            if abs(a[i, k]) > abs(a[p, k]):
+                p = i
+        pivots[k] = p
+        if a[p, k] == 0.0:
+            return False
+        if p != k:
+            for j in range(n):
+                a[k, j], a[p, j] = a[p, j], a[k, j]
+        for i in range(k + 1, n):
+            a[i, k] /= a[k, k]
+            for j in range(k + 1, n):
+                a[i, j] -= a[i, k] * a[k, j]
+    return True
+
+
+@numba.njit(cache=True)
+def lu_solve(lu, pivots, b):
+    """Solve ``a x = b`` in place in ``b`` from :func:`lu_factor`'s output."""
+    n = lu.shape[0]
+    for k in range(n):
+        p = pivots[k]
+        if p != k:
+            b[k], b[p] = b[p], b[k]
+    for i in range(n):
+        for j in range(i):
+            b[i] -= lu[i, j] * b[j]
+    for i in range(n - 1, -1, -1):
+        for j in range(i + 1, n):
+            b[i] -= lu[i, j] * b[j]
+        b[i] /= lu[i, i]
