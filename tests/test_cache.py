@@ -4,21 +4,40 @@ import os
 import subprocess
 import sys
 
-from kneesim._cache import source_digest
+from kneesim._cache import PACKAGE_ROOT, compiled_sources, source_digest
 
 
-def test_digest_changes_with_any_source_file(tmp_path):
-    (tmp_path / "a.py").write_text("x = 1\n")
-    (tmp_path / "sub").mkdir()
-    (tmp_path / "sub" / "b.py").write_text("y = 2\n")
-    first = source_digest(tmp_path)
-    assert source_digest(tmp_path) == first
-    (tmp_path / "sub" / "b.py").write_text("y = 3\n")
-    assert source_digest(tmp_path) != first
-    (tmp_path / "sub" / "b.py").write_text("y = 2\n")
-    assert source_digest(tmp_path) == first
-    (tmp_path / "c.txt").write_text("not code\n")
-    assert source_digest(tmp_path) == first
+def package(tmp_path):
+    """A fake package: a compiled module importing a constants module, and a plain one."""
+    root = tmp_path / "kneesim"
+    (root / "sub").mkdir(parents=True)
+    (root / "__init__.py").write_text("")
+    (root / "kernel.py").write_text("import numba\nfrom kneesim.sub.tables import K\n")
+    (root / "sub" / "__init__.py").write_text("")
+    (root / "sub" / "tables.py").write_text("K = 1.0\n")
+    (root / "cli.py").write_text("from kneesim.kernel import K\n")
+    return root
+
+
+def test_digest_follows_the_compiled_code_and_what_it_imports(tmp_path):
+    root = package(tmp_path)
+    found = [p.relative_to(root).as_posix() for p in compiled_sources(root)]
+    assert found == ["kernel.py", "sub/tables.py"]
+    first = source_digest(root)
+    assert source_digest(root) == first
+    (root / "sub" / "tables.py").write_text("K = 2.0\n")  # a constant the kernel uses
+    assert source_digest(root) != first
+    (root / "sub" / "tables.py").write_text("K = 1.0\n")
+    assert source_digest(root) == first
+    (root / "cli.py").write_text("# the command line changed\n")  # not compiled code
+    assert source_digest(root) == first
+
+
+def test_the_real_kernel_sources_are_covered():
+    names = {p.relative_to(PACKAGE_ROOT).as_posix() for p in compiled_sources()}
+    assert {"model/kernel.py", "model/integrate.py", "forces/contact.py",
+            "forces/viscoelastic.py", "solvers/rosenbrock23.py"} <= names
+    assert "cli.py" not in names
 
 
 def run_python(code, env):

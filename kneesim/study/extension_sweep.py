@@ -24,7 +24,8 @@ import yaml
 
 from kneesim.errors import KneesimUserError
 from kneesim.exercises.knee_extension import extension_settings_from_block
-from kneesim.model.knee import resolve_strengths
+from kneesim.model.integrate import SolverOptions
+from kneesim.model.knee import KneeModel, resolve_strengths
 from kneesim.output.extension_sweep_results import (
     copy_finished_cases,
     create_extension_sweep_file,
@@ -57,8 +58,21 @@ class ExtensionCase:
     label: str
 
 
-def extension_cases(scenario: SweepScenario, source: str):
-    """Knee, parameter YAML, condition labels, models and the cases of the grid."""
+@dataclass(frozen=True)
+class ExtensionGrid:
+    """The resolved grid and the knee it runs on."""
+
+    knee: KneeModel
+    parameters_yaml: str
+    labels: tuple[str, ...]
+    strengths: np.ndarray  # (condition, fibre)
+    models: tuple[str, ...]
+    options: dict[str, SolverOptions]  # per ligament model
+    cases: tuple[ExtensionCase, ...]
+
+
+def extension_grid(scenario: SweepScenario, source: str) -> ExtensionGrid:
+    """Conditions x models of an extension sweep (builds the knee once)."""
     base = scenario.base_scenario()
     knee, parameters_yaml = build_knee(base, Path(source))
     if not knee.has_patella or knee.quadriceps is None:
@@ -68,23 +82,36 @@ def extension_cases(scenario: SweepScenario, source: str):
     settings = extension_settings_from_block(base.knee_extension, source)
     fingerprint = knee_fingerprint(knee, parameters_yaml)
     models = tuple(scenario.sweep.models)
-    labels, strengths_of = [], []
-    cases: list[ExtensionCase] = []
+    options = {model: solver_options(base, model) for model in models}
+    labels, strengths_of, cases = [], [], []
     for c, spec in enumerate(resolved_conditions(scenario, source)):
         strengths = tuple(float(s) for s in resolve_strengths(dict(spec.deficiencies), source))
         labels.append(spec.label)
         strengths_of.append(strengths)
         digest = condition_hash(fingerprint, strengths, settings.start_flexion_rad)
         for m, model in enumerate(models):
-            options = solver_options(base, model)
             index = len(cases)
-            task = ExtensionTask(index=index, hash=case_hash(digest, model, settings, options,
-                                                             True),
-                                 strengths=strengths, viscoelastic=model == "viscoelastic",
-                                 settings=settings, options=options)  # fmt: skip
-            cases.append(ExtensionCase(task, f"case_{index:04d}", c, m,
-                                       f"{spec.label}, {model}"))  # fmt: skip
-    return knee, parameters_yaml, tuple(labels), np.array(strengths_of), models, cases
+            # whole runs are stored, hence save_histories=True in the hash
+            task = ExtensionTask(
+                index=index, hash=case_hash(digest, model, settings, options[model], True),
+                strengths=strengths, viscoelastic=model == "viscoelastic", settings=settings,
+                options=options[model],
+            )  # fmt: skip
+            cases.append(ExtensionCase(task, f"case_{index:04d}", c, m, f"{spec.label}, {model}"))
+    return ExtensionGrid(knee, parameters_yaml, tuple(labels), np.array(strengths_of), models,
+                         options, tuple(cases))  # fmt: skip
+
+
+def _header(scenario: SweepScenario, grid: ExtensionGrid) -> dict:
+    solver = {}
+    for model, opts in grid.options.items():
+        solver.update({f"{model}_integrator": opts.method, f"{model}_rtol": opts.rtol,
+                       f"{model}_atol": opts.atol})  # fmt: skip
+    return {
+        "exercise": "knee_extension",
+        "scenario_yaml": yaml.safe_dump(scenario.model_dump(mode="json"), sort_keys=False),
+        "parameters_yaml": grid.parameters_yaml, "provenance": provenance(), "solver": solver,
+    }  # fmt: skip
 
 
 def run_extension_sweep(scenario: SweepScenario, source: Path | str, output: Path | None,
@@ -98,32 +125,27 @@ def run_extension_sweep(scenario: SweepScenario, source: Path | str, output: Pat
 
     start = time.perf_counter()
     source = str(source)
-    knee, parameters_yaml, labels, strengths, models, cases = extension_cases(scenario, source)
+    grid = extension_grid(scenario, source)
+    cases = grid.cases
     out = Path(output) if output is not None else Path(scenario.output.path)
-    ex_cfg = scenario.sweep.execution
-    header = {
-        "exercise": "knee_extension",
-        "scenario_yaml": yaml.safe_dump(scenario.model_dump(mode="json"), sort_keys=False),
-        "parameters_yaml": parameters_yaml, "provenance": provenance(),
-        "solver": {f"{m}_{k}": v for m in models
-                   for k, v in zip(("integrator", "rtol", "atol"),
-                                   _solver_triplet(scenario, m), strict=True)},
-    }  # fmt: skip
-    executor = make_executor(knee, execution.executor or ex_cfg.executor,
-                             execution.workers or ex_cfg.workers,
-                             execution.scheduler or ex_cfg.scheduler)  # fmt: skip
     previous = previous_cases(out) if resume else None
     finished = finished_hashes(previous) if previous is not None else {}
     reused = [(c.case_id, finished[c.task.hash]) for c in cases if c.task.hash in finished]
+    ex_cfg = scenario.sweep.execution
+    executor = make_executor(grid.knee, execution.executor or ex_cfg.executor,
+                             execution.workers or ex_cfg.workers,
+                             execution.scheduler or ex_cfg.scheduler)  # fmt: skip
     by_index = {case.task.index: case for case in cases}
-    done, failed, status = len(reused), 0, "interrupted"
+    done, failed, status, created = len(reused), 0, "interrupted", False
     summary = SweepSummary(output=out, n_cases=len(cases), n_reused=len(reused),
-                           executor=executor.description, conditions=labels,
-                           models=models)  # fmt: skip
+                           executor=executor.description, conditions=grid.labels,
+                           models=grid.models)  # fmt: skip
     try:
-        create_extension_sweep_file(out, header, labels, strengths, models,
+        create_extension_sweep_file(out, _header(scenario, grid), grid.labels, grid.strengths,
+                                    grid.models,
                                     [(c.case_id, c.task.hash, c.condition_index, c.model_index)
                                      for c in cases])  # fmt: skip
+        created = True
         if previous is not None:
             copy_finished_cases(out, previous, reused)
         reporter.started(len(cases), len(reused), executor.description)
@@ -148,12 +170,7 @@ def run_extension_sweep(scenario: SweepScenario, source: Path | str, output: Pat
             previous.close()
         summary.n_failed = failed + (len(cases) - done)
         summary.wall_time_s = time.perf_counter() - start
-        if out.exists():
+        if created:
             finish_extension_sweep_file(out, status, summary.wall_time_s)
             summary.extension_rows = extension_rows(out)
     return summary
-
-
-def _solver_triplet(scenario: SweepScenario, model: str) -> tuple[str, float, float]:
-    opts = solver_options(scenario.base_scenario(), model)
-    return opts.method, opts.rtol, opts.atol
