@@ -1,4 +1,4 @@
-"""Where numba keeps kneesim's compiled kernels: a directory keyed by kneesim's source.
+"""Where numba keeps kneesim's compiled kernels: a directory keyed by their source.
 
 numba re-compiles a cached function only when the file that defines it changes, not when a
 function it calls from another module changes (numba documentation, "Notes on caching":
