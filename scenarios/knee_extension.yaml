@@ -5,8 +5,8 @@
 # quadriceps force follows the table of force against knee flexion. The run stops at full
 # extension (knee flexion 0) or at max_duration_s.
 #
-# Smooth without filtering: damped contact (both pairs, beta = 10 s/m, README "Contact
-# damping") and the gentle start. knee_extension_thesis.yaml is the thesis's undamped set-up
+# Smooth without filtering: damped contact (both pairs, beta = 10 s/m) and the gentle start
+# (README "Gentle start and contact damping"). knee_extension_thesis.yaml is the thesis's undamped set-up
 # with the sudden release, whose raw forces ripple and need the LOESS smoothing.
 exercise: knee_extension
 description: intact default knee, 90 deg to full extension, default quadriceps table, damped
@@ -18,8 +18,8 @@ solver:
   atol: 1.0e-9
 parameters:
   overrides:
-    # CALIBRATED for smoothness (README "Contact damping"): raw PF force ripple above ~50 Hz
-    # 0.34 N rms (1.76 N undamped), extension 1.7 % slower than undamped.
+    # CALIBRATED for smoothness (README "Gentle start and contact damping"): raw PF force
+    # ripple above ~100 Hz 0.34 N rms (1.76 N undamped), extension 1.7 % slower.
     contact.tibiofemoral.damping_s_per_m: 10.0      # [s/m]
     contact.patellofemoral.damping_s_per_m: 10.0    # [s/m]
 knee_extension:

@@ -11,7 +11,9 @@ pose (x, y, theta) is solved so that the net force and moment on it vanish under
 quadriceps force at the start flexion (default 90 deg), the patellar tendon, the
 patello-femoral contact and gravity. With the shank free there is no equilibrium at 90 deg
 under a pulling quadriceps, so at ``t = 0`` the ankle support has to go. The thesis let go
-at once, which rings the tibia on its ligaments at 75-85 Hz (the ripple it filtered away).
+at once, which rings the tibia on its ligaments at 75-85 Hz (part of the ripple it filtered
+away; the rest is the patella rocking once the quadriceps unwraps, which contact damping
+reaches, :func:`~kneesim.model.kernel.add_contact_forces`).
 Here, by default, the tibia and the patella start held by the support wrench that balances
 them exactly (the negative of their net wrench at the start) and the support is withdrawn
 by a C2 ramp over ``release_s`` (default 50 ms, four periods of that rocking), so the run
