@@ -22,7 +22,7 @@ from kneesim.model.assemble import AssembledModel, Pinned, assemble, initial_sta
 from kneesim.model.integrate import SolverOptions, integrate
 from kneesim.model.kernel import excitation
 from kneesim.model.knee import KneeModel
-from kneesim.model.record import record_details
+from kneesim.model.record import record_details, record_poses
 
 #: Table 6 of the thesis: A f^2 is constant, 0.025 m x (5 Hz)^2 = 0.625 m Hz^2.
 TABLE6_AMPLITUDE_CONSTANT_M_HZ2 = 0.625
@@ -125,7 +125,7 @@ def run_nervous_leg(
             status, message = "failed", f"integrator stopped at t = {t:.6g} s: {seg.message}"
             break
         if p >= ramp_periods:
-            femur_y = record_details(model.data, scratch, t_eval, seg.samples)[0][:, femur, 1]
+            femur_y = record_poses(model.data, scratch, t_eval, seg.samples)[:, femur, 1]
             if tracker.add(half_peak_to_peak(femur_y)) and p + 1 >= settings.min_periods:
                 break
     time_s = np.concatenate(times)

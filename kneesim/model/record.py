@@ -5,7 +5,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from kneesim.model.kernel import evaluate
+from kneesim.model.kernel import body_states, evaluate
 
 
 @numba.njit(cache=True)
@@ -31,6 +31,20 @@ def record_details(data, scratch, times, states):
         reaction[k] = scratch.reaction
         qdd[k] = scratch.qdd
     return pose, velocity, fibre, contact, reaction, qdd
+
+
+@numba.njit(cache=True)
+def record_poses(data, scratch, times, states):
+    """Centre-of-mass poses ``(n, nb, 3)`` along a trajectory: kinematics only, no forces
+    (the same poses :func:`record_details` returns, at a fraction of its cost)."""
+    n = len(times)
+    nq = len(scratch.qdd)
+    pose = np.empty((n,) + scratch.pose.shape)
+    for k in range(n):
+        body_states(data, times[k], states[k, :nq], states[k, nq:], scratch.pose,
+                    scratch.velocity)  # fmt: skip
+        pose[k] = scratch.pose
+    return pose
 
 
 @numba.njit(cache=True)
