@@ -183,3 +183,18 @@ def test_sweep_of_another_exercise_is_a_user_error(tmp_path):
     path.write_text("exercise: drawer\nsweep: {models: [elastic]}\n")
     with pytest.raises(KneesimUserError, match="sweep runs one of nervous_leg, knee_extension"):
         load_sweep_scenario(path)
+
+
+def test_dask_and_process_pool_match_the_serial_sweep(swept, tmp_path):
+    pytest.importorskip("distributed")
+    path, serial = swept
+    for name, execution in (("pool", ExecutionSettings(workers=2)),
+                            ("dask", ExecutionSettings(executor="dask", workers=2))):  # fmt: skip
+        out = tmp_path / f"{name}.h5"
+        summary = run_file(path, out, **vars(execution))
+        assert not summary.failed
+        with h5py.File(out) as f, h5py.File(serial.output) as ref:
+            g, r = f["extension_sweep"], ref["extension_sweep"]
+            assert len(set(g["runs/worker"].asstr()[:])) == 2, name  # both workers took one
+            for series in ("fibre_force", "tf_contact_force", "time"):
+                np.testing.assert_array_equal(g[series][:], r[series][:], err_msg=name)
