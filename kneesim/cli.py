@@ -114,7 +114,11 @@ def validate(scenario: Annotated[Path, typer.Argument(help="scenario YAML file")
     from kneesim.config.scenario import load_scenario
     from kneesim.exercises.knee_extension import extension_settings_from_block
     from kneesim.runner import build_knee
+    from kneesim.study.schema import is_sweep_file
 
+    if is_sweep_file(scenario):
+        _validate_sweep(scenario)
+        return
     try:
         sc, _ = load_scenario(scenario)
         build_knee(sc, scenario)
@@ -128,12 +132,36 @@ def validate(scenario: Annotated[Path, typer.Argument(help="scenario YAML file")
                   highlight=False)  # fmt: skip
 
 
-@app.command()
-def schema() -> None:
-    """Print the JSON Schema of scenario files."""
-    from kneesim.config.scenario import Scenario
+def _validate_sweep(scenario: Path) -> None:
+    """``kneesim validate`` of a sweep file: the grid is resolved, nothing runs."""
+    from kneesim.study.extension_sweep import extension_grid
+    from kneesim.study.grid import build_grid
+    from kneesim.study.schema import load_sweep_scenario
 
-    print(json.dumps(Scenario.model_json_schema(), indent=2))
+    try:
+        sweep, _ = load_sweep_scenario(scenario)
+        if sweep.exercise == "knee_extension":
+            grid = extension_grid(sweep, str(scenario))
+            shape = f"{len(grid.labels)} conditions x {len(grid.models)} models"
+        else:
+            grid = build_grid(sweep, scenario)
+            shape = (f"{len(grid.conditions)} conditions x {len(grid.models)} models x "
+                     f"{len(grid.frequencies_hz)} frequencies")  # fmt: skip
+    except KneesimUserError as exc:
+        fail_usage(exc)
+    console.print(f"{scenario}: ok (sweep of {sweep.exercise}: {shape} = {len(grid.cases)} "
+                  "cases)", highlight=False)  # fmt: skip
+
+
+@app.command()
+def schema(
+    sweep: Annotated[bool, typer.Option("--sweep", help="the schema of sweep files")] = False,
+) -> None:
+    """Print the JSON Schema of scenario files (run scenarios, or sweeps with --sweep)."""
+    from kneesim.config.scenario import Scenario
+    from kneesim.study.schema import SweepScenario
+
+    print(json.dumps((SweepScenario if sweep else Scenario).model_json_schema(), indent=2))
 
 
 @app.command()

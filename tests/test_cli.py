@@ -117,3 +117,36 @@ def test_fit_viscoelastic_bad_file(tmp_path):
     bad.write_text("rate,strain\n1,2\n")
     proc = kneesim("fit-viscoelastic", str(bad))
     assert proc.returncode == 2 and str(bad) in proc.stderr and "Traceback" not in proc.stderr
+
+
+@pytest.mark.parametrize("scenario, shape", [
+    ("scenarios/thesis/fig30_acl10_acl5_vs_intact.yaml",
+     "sweep of nervous_leg: 3 conditions x 1 models x 12 frequencies = 36 cases"),
+    ("scenarios/thesis/full_grid.yaml", "= 192 cases"),
+])  # fmt: skip
+def test_validate_resolves_a_sweep_without_running_it(scenario, shape):
+    proc = kneesim("validate", str(ROOT / scenario))
+    assert proc.returncode == 0, proc.stderr
+    assert shape in proc.stdout.replace("\n", " ")
+
+
+def test_validate_reports_a_bad_extension_sweep(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("exercise: knee_extension\nknee_extension: {release_s: -1}\n"
+                   "sweep: {conditions: [{deficiencies: {ACL: 0.05}}]}\n")  # fmt: skip
+    proc = kneesim("validate", str(bad))
+    assert proc.returncode == 2
+    assert "knee_extension.release_s" in proc.stderr and "Traceback" not in proc.stderr
+    bad.write_text(bad.read_text().replace("-1", "0.05"))
+    proc = kneesim("validate", str(bad))
+    assert proc.returncode == 0, proc.stderr
+    assert "sweep of knee_extension: 2 conditions x 2 models = 4 cases" in proc.stdout
+
+
+def test_schema_of_sweep_files():
+    import json
+
+    run, sweep = kneesim("schema"), kneesim("schema", "--sweep")
+    assert run.returncode == sweep.returncode == 0
+    assert "sweep" not in json.loads(run.stdout)["properties"]
+    assert "sweep" in json.loads(sweep.stdout)["properties"]

@@ -35,7 +35,8 @@ def validation_error_to_user_error(exc: ValidationError, source: str) -> Kneesim
     key = ".".join(str(p) for p in err["loc"]) or "(top level)"
     msg = err["msg"]
     if err["type"] == "extra_forbidden":
-        msg = "unknown key; remove it or check its spelling (see `kneesim schema`)"
+        msg = ("unknown key; remove it or check its spelling (see `kneesim schema`, or "
+               "`kneesim schema --sweep` for a sweep file)")
     elif "input" in err and err["type"] != "missing":
         msg = f"{msg} (got {err['input']!r})"
     more = len(exc.errors()) - 1
