@@ -2,16 +2,16 @@
 
 Regenerate after an intended change of the model or its defaults with::
 
-    KNEESIM_REGENERATE=1 .venv/bin/python -m pytest tests/test_regression.py
+    KNEESIM_REGENERATE=1 .venv/bin/python -m pytest tests/test_regression.py \
+        tests/test_regression_extension.py
 
 and commit the new JSON with a note of why the numbers moved.
 """
 
-import json
-import os
 from pathlib import Path
 
 import pytest
+from reference_results import assert_matches_reference
 
 from kneesim.exercises.nervous_leg import (
     NervousLegSettings,
@@ -60,12 +60,4 @@ def compute(knee):
 
 @pytest.mark.slow
 def test_matches_stored_reference(knee):
-    results = compute(knee)
-    if os.environ.get("KNEESIM_REGENERATE"):
-        REFERENCE.write_text(json.dumps(results, indent=1) + "\n")
-        pytest.skip("reference regenerated")
-    stored = json.loads(REFERENCE.read_text())
-    assert set(stored) == set(results)
-    for label, values in stored.items():
-        for key, expected in values.items():
-            assert results[label][key] == pytest.approx(expected, rel=RTOL, abs=ATOL), (label, key)
+    assert_matches_reference(REFERENCE, compute(knee), RTOL, ATOL)
