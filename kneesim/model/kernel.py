@@ -313,9 +313,11 @@ def add_contact_forces(data, pose, velocity, wrench, contact_out, regions):
             vxb, vyb = velocity_at(pose, velocity, b, cx, cy)
             penetration_rate = -((vxa - vxb) * nx + (vya - vyb) * ny)
             damping = beta * penetration_rate
-            # scale of the damping part: 1, or what brings the normal force down to zero
-            scale = 1.0 if damping >= -1.0 else -1.0 / damping
-            force = k * area * (1.0 + scale * damping)
+            # the damping part at full scale, or scaled to leave a zero normal force
+            if damping >= -1.0:
+                scale, force = 1.0, k * area * (1.0 + damping)
+            else:
+                scale, force = -1.0 / damping, 0.0
             couple = 0.0
             if beta > 0.0:
                 chord2 = (regions[r, FIELD_CHORD_END_X] - regions[r, FIELD_CHORD_START_X]) ** 2 \
