@@ -19,6 +19,7 @@ removes them all.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import os
 import re
@@ -79,15 +80,25 @@ def compiled_sources(root: Path = PACKAGE_ROOT) -> list[Path]:
     return sorted(found)
 
 
-def source_digest(root: Path = PACKAGE_ROOT) -> str:
-    """SHA-256 over the relative path and bytes of :func:`compiled_sources`."""
+def _digest_files(root: Path, paths: list[Path]) -> str:
     digest = hashlib.sha256()
-    for path in compiled_sources(root):
+    for path in paths:
         digest.update(path.relative_to(root).as_posix().encode())
         digest.update(b"\0")
         digest.update(path.read_bytes())
         digest.update(b"\0")
     return digest.hexdigest()[:DIGEST_HEX_DIGITS]
+
+
+def source_digest(root: Path = PACKAGE_ROOT) -> str:
+    """SHA-256 over the relative path and bytes of :func:`compiled_sources`."""
+    return _digest_files(root, compiled_sources(root))
+
+
+@functools.cache
+def package_digest(root: Path = PACKAGE_ROOT) -> str:
+    """SHA-256 over every kneesim source file (the code part of ``--resume`` hashes)."""
+    return _digest_files(root, sorted(root.rglob("*.py")))
 
 
 def cache_base() -> Path:

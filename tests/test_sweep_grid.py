@@ -10,6 +10,7 @@ import pytest
 from kneesim.analysis.resonance import find_resonances, quadratic_vertex
 from kneesim.errors import KneesimUserError
 from kneesim.model.knee import FIBRE_NAMES
+from kneesim.study import hashing
 from kneesim.study.grid import build_grid, parse_frequencies
 from kneesim.study.schema import (
     SweepScenario,
@@ -87,6 +88,16 @@ def test_grid_order_reference_and_hashes():
     other = build_grid(sc.model_copy(update={"output": sc.output.model_copy(
         update={"save_histories": True})}), "cli")  # fmt: skip
     assert other.cases[0].hash != grid.cases[0].hash
+
+
+def test_hashes_change_with_the_code(monkeypatch):
+    # --resume never reuses results of other code, even without a version bump
+    sc = with_overrides(SweepScenario(), "cli", ligaments=["ACL"], strengths=["5%"],
+                        frequencies_hz=[20.0])  # fmt: skip
+    before = [c.hash for c in build_grid(sc, "cli").cases]
+    monkeypatch.setattr(hashing, "package_digest", lambda: "edited-source")
+    after = [c.hash for c in build_grid(sc, "cli").cases]
+    assert not set(before) & set(after)
 
 
 def test_duplicate_conditions_are_rejected():

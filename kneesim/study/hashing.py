@@ -3,10 +3,11 @@
 A case's hash covers everything that determines its stored result: the knee (the
 parameter set as resolved YAML and the bone-profile coefficients), the fibre strengths,
 the knee flexion, the ligament model, the excitation and steady-state settings, the
-integrator settings, whether histories are stored, the case-record format and the kneesim
-version. Floats enter through ``repr`` (shortest round-trip form), so equal inputs give
-equal hashes on every platform. A change of the code without a version bump is *not*
-seen: bump ``kneesim.__version__`` (or do not resume) after changing the physics.
+integrator settings, whether histories are stored, the case-record format, the kneesim
+version and a digest of every kneesim source file (:func:`kneesim._cache.package_digest`),
+so results of other code are never reused, even without a version bump. Floats enter
+through ``repr`` (shortest round-trip form), so equal inputs give equal hashes on every
+platform.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ import json
 from collections.abc import Sequence
 
 import kneesim
+from kneesim._cache import package_digest
 from kneesim.exercises.nervous_leg import NervousLegSettings
 from kneesim.model.integrate import SolverOptions
 from kneesim.model.knee import KneeModel
@@ -49,7 +51,8 @@ def knee_fingerprint(knee: KneeModel, parameters_yaml: str) -> str:
 def condition_hash(knee_hash: str, strengths: Sequence[float], flexion_rad: float) -> str:
     """Hash of what a condition's seated equilibrium and modes depend on."""
     return _digest({
-        "kneesim_version": kneesim.__version__, "record": CASE_RECORD_VERSION,
+        "kneesim_version": kneesim.__version__, "code": package_digest(),
+        "record": CASE_RECORD_VERSION,
         "knee": knee_hash, "strengths": _floats(strengths), "flexion_rad": repr(flexion_rad),
     })  # fmt: skip
 
