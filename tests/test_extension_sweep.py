@@ -12,6 +12,7 @@ import pytest
 
 from kneesim.errors import KneesimUserError, SolverFailure
 from kneesim.exercises.knee_extension import KneeExtensionSettings
+from kneesim.model.integrate import SolverOptions
 from kneesim.model.knee import FIBRE_NAMES, LIGAMENT_FIBRES
 from kneesim.output.extension_sweep_results import (
     EXTENSION_SWEEP_FORMAT,
@@ -58,7 +59,7 @@ def test_sweep_runs_each_condition_like_a_single_run(swept, knee):
     assert summary.n_cases == 2 and not summary.failed
     settings = KneeExtensionSettings(sample_interval_s=0.005)
     task = worker.ExtensionTask(0, "", tuple(np.ones(10)), False, settings,
-                                worker.SolverOptions(method="dopri5", rtol=1e-6, atol=1e-9))
+                                SolverOptions(method="dopri5", rtol=1e-6, atol=1e-9))
     direct = worker.run_extension(knee, task).result
     with h5py.File(summary.output) as f:
         case = f["extension_sweep/cases/case_0000"]  # intact, elastic

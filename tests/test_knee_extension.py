@@ -12,7 +12,7 @@ from kneesim.exercises.knee_extension import (
     run_knee_extension,
     solve_extension_equilibrium,
 )
-from kneesim.model.assemble import initial_state
+from kneesim.model.assemble import Fixed, Free, assemble, initial_state, remounted
 from kneesim.model.integrate import SolverOptions
 from kneesim.model.kernel import FIB_FORCE, QF_WRAPPED, evaluate
 from kneesim.model.knee import build_knee_model, resolve_strengths
@@ -134,3 +134,17 @@ def test_damped_gentle_start_is_smooth_without_filtering():
         ripple[label] = [high_frequency_rms(r.time_s, f) for f in (pf, tf)]
     thesis, damped = np.array(ripple["thesis"]), np.array(ripple["damped"])
     assert np.all(damped < 0.4 * thesis), ripple
+
+
+def test_remounted_model_equals_a_fresh_assembly(knee):
+    mounts = {"femur": Fixed((0.0, 0.0, 0.3)), "tibia": Free(), "patella": Free()}
+    base = assemble(knee, mounts)
+    held = {**mounts, "tibia": Free((1.0, -2.0, 0.5), 0.05)}
+    fresh, reused = assemble(knee, held), remounted(base, held)
+    assert reused.mounts == held
+    for name, a, b in zip(fresh.data._fields, fresh.data, reused.data, strict=True):
+        if isinstance(a, np.ndarray):
+            np.testing.assert_array_equal(a, b, err_msg=name)
+    assert reused.data.contact_curves_a is base.data.contact_curves_a  # shared, not rebuilt
+    with pytest.raises(ValueError, match="coordinates"):
+        remounted(base, {**mounts, "tibia": Fixed((0.0, 0.0, 0.0))})

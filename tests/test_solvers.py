@@ -43,5 +43,6 @@ def test_identity_plus_small_matrix(n):
     b = rng.normal(size=n)
     lu, pivots = w.copy(), np.empty(n, dtype=np.int64)
     assert lu_factor(lu, pivots)
-    lu_solve(lu, pivots, b_copy := b.copy())
-    np.testing.assert_allclose(b_copy, np.linalg.solve(w, b), rtol=1e-12)
+    x = b.copy()
+    lu_solve(lu, pivots, x)
+    np.testing.assert_allclose(x, np.linalg.solve(w, b), rtol=1e-12)

@@ -48,6 +48,7 @@ from kneesim.model.assemble import (
     assemble,
     com_to_anatomical_pose,
     initial_state,
+    remounted,
 )
 from kneesim.model.integrate import SolverOptions, integrate
 from kneesim.model.kernel import QF_FLEXION, evaluate
@@ -72,7 +73,7 @@ EQUILIBRIUM_FORCE_TOL_N = 1e-6
 MOMENT_SCALE_M = 0.05
 #: Default withdrawal time of the starting support [s]: four periods of the 75-85 Hz tibial
 #: rocking a sudden release excites (measured, README "Gentle start"), so the C2 ramp's
-#: spectrum there is negligible, and about a tenth of the 0.44 s default extension.
+#: spectrum there is negligible, and about a tenth of the 0.47 s default extension.
 DEFAULT_RELEASE_S = 0.05
 
 
@@ -238,7 +239,7 @@ def knee_extension_model(
     evaluate(unheld.data, scratch, 0.0, _start_state(unheld, equilibrium))
     held = {body: Free(tuple(-scratch.wrench[unheld.body_names.index(body)]),
                        settings.release_s) for body in ("tibia", "patella")}  # fmt: skip
-    return assemble(knee, {"femur": fixed, **held}, strengths, viscoelastic, quadriceps=drive)
+    return remounted(unheld, {"femur": fixed, **held})
 
 
 def _start_state(model: AssembledModel, equilibrium: ExtensionEquilibrium) -> np.ndarray:

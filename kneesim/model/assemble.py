@@ -8,7 +8,7 @@ All points move from the anatomical (Table 5) frame to each body's centre-of-mas
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -186,6 +186,18 @@ def assemble(
         body_names=body_names, strengths=fibres["fibre_strength"][:nl].copy(),
         viscoelastic=viscoelastic, quadriceps=quadriceps,
     )  # fmt: skip
+
+
+def remounted(model: AssembledModel, mounts: dict[str, Mount]) -> AssembledModel:
+    """``model`` under other mounts with the same coordinates (e.g. a support added).
+
+    Only the per-body arrays are rebuilt; the fibre, contact and quadriceps arrays (the
+    prepared contact curves are the costly part of :func:`assemble`) are shared.
+    """
+    names, arrays = _body_arrays(model.knee, mounts, model.body_names)
+    if tuple(names) != model.layout.names:
+        raise ValueError(f"mounts change the coordinates {model.layout.names} to {names}")
+    return replace(model, mounts=dict(mounts), data=model.data._replace(**arrays))
 
 
 def _body_arrays(knee: KneeModel, mounts: dict[str, Mount], body_names: tuple[str, ...]):

@@ -167,8 +167,9 @@ def first_passage(flexion: np.ndarray, time_s: np.ndarray, grid: np.ndarray) -> 
     """
     lowest = np.minimum.accumulate(flexion)
     out = np.full(len(grid), np.nan)
-    for k, target in enumerate(grid):
-        angle = max(target, lowest[-1]) if target >= lowest[-1] - PASSAGE_TOL_RAD else target
+    for k, angle in enumerate(grid):
+        if lowest[-1] - PASSAGE_TOL_RAD <= angle < lowest[-1]:
+            angle = lowest[-1]  # reached within the tolerance: at the last sample
         i = int(np.searchsorted(-lowest, -angle, side="left"))
         if i >= len(lowest):
             continue

@@ -37,14 +37,11 @@ from kneesim.output.extension_sweep_results import (
 )
 from kneesim.output.provenance import provenance
 from kneesim.runner import build_knee, solver_options
-from kneesim.study.executors import make_executor
 from kneesim.study.grid import resolved_conditions
 from kneesim.study.hashing import case_hash, condition_hash, knee_fingerprint
+from kneesim.study.running import POLL_INTERVAL_S, ExecutionSettings, SweepReporter, SweepSummary
 from kneesim.study.schema import SweepScenario
 from kneesim.study.worker import STATUS_FAILED, STATUS_OK, ExtensionTask
-
-#: Seconds between progress checks while cases run.
-POLL_INTERVAL_S = 0.5
 
 
 @dataclass(frozen=True)
@@ -115,14 +112,13 @@ def _header(scenario: SweepScenario, grid: ExtensionGrid) -> dict:
 
 
 def run_extension_sweep(scenario: SweepScenario, source: Path | str, output: Path | None,
-                        execution, reporter, resume: bool = False):  # fmt: skip
-    """Run every case and write the extension-sweep file; returns a ``SweepSummary``.
+                        execution: ExecutionSettings, reporter: SweepReporter,
+                        resume: bool = False) -> SweepSummary:  # fmt: skip
+    """Run every case and write the extension-sweep file; returns its summary.
 
     With ``resume``, the cases of an earlier file at the output path whose hash matches and
     whose status is ok are copied instead of run.
     """
-    from kneesim.study.sweep import SweepSummary
-
     start = time.perf_counter()
     source = str(source)
     grid = extension_grid(scenario, source)
@@ -131,10 +127,7 @@ def run_extension_sweep(scenario: SweepScenario, source: Path | str, output: Pat
     previous = previous_cases(out) if resume else None
     finished = finished_hashes(previous) if previous is not None else {}
     reused = [(c.case_id, finished[c.task.hash]) for c in cases if c.task.hash in finished]
-    ex_cfg = scenario.sweep.execution
-    executor = make_executor(grid.knee, execution.executor or ex_cfg.executor,
-                             execution.workers or ex_cfg.workers,
-                             execution.scheduler or ex_cfg.scheduler)  # fmt: skip
+    executor = execution.make_executor(grid.knee, scenario.sweep.execution)
     by_index = {case.task.index: case for case in cases}
     done, failed, status, created = len(reused), 0, "interrupted", False
     summary = SweepSummary(output=out, n_cases=len(cases), n_reused=len(reused),

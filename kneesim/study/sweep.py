@@ -10,15 +10,16 @@ Flow (no maths, no printing; a reporter displays progress):
    no equilibrium;
 5. write every finished case as it arrives (cases arriving together share one write);
 6. analyse: resonance peaks per condition and model, the modes table; final status.
+
+A knee-extension sweep (``exercise: knee_extension``) is run by
+:mod:`kneesim.study.extension_sweep` instead.
 """
 
 from __future__ import annotations
 
 import os
 import time
-from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Protocol
 
 import numpy as np
 import yaml
@@ -38,9 +39,15 @@ from kneesim.output.sweep_results import (
     write_condition,
 )
 from kneesim.runner import solver_options
-from kneesim.study.executors import make_executor
 from kneesim.study.extension_sweep import run_extension_sweep
 from kneesim.study.grid import CaseSpec, SweepGrid, build_grid
+from kneesim.study.running import (
+    POLL_INTERVAL_S,
+    ExecutionSettings,
+    SilentSweepReporter,
+    SweepReporter,
+    SweepSummary,
+)
 from kneesim.study.schema import SweepScenario
 from kneesim.study.worker import (
     STATUS_FAILED,
@@ -50,57 +57,6 @@ from kneesim.study.worker import (
     ConditionRecord,
     ConditionTask,
 )
-
-#: How often the executor is polled so the progress display can refresh [s].
-POLL_INTERVAL_S = 0.5
-
-
-class SweepReporter(Protocol):
-    """Receives progress; the CLI shows it (rich on a terminal, plain lines otherwise)."""
-
-    def started(self, total: int, reused: int, executor: str) -> None: ...
-    def case_finished(self, record: CaseRecord, label: str, done: int, failed: int) -> None: ...
-    def tick(self, done: int, failed: int) -> None: ...
-    def message(self, text: str) -> None: ...
-
-
-class SilentSweepReporter:
-    def started(self, total, reused, executor): ...
-    def case_finished(self, record, label, done, failed): ...
-    def tick(self, done, failed): ...
-    def message(self, text): ...
-
-
-@dataclass
-class ExecutionSettings:
-    """Executor choice; ``None`` fields fall back to the scenario's ``sweep.execution``."""
-
-    executor: str | None = None
-    workers: int | None = None
-    scheduler: str | None = None
-
-
-@dataclass
-class SweepSummary:
-    """What a sweep did: counts, failures, analysis, where the file is."""
-
-    output: Path
-    n_cases: int = 0
-    n_failed: int = 0
-    n_reused: int = 0
-    wall_time_s: float = 0.0
-    executor: str = ""
-    failures: list[dict] = field(default_factory=list)
-    peaks: list[dict] = field(default_factory=list)
-    modes: dict[tuple[int, int, str], list] = field(default_factory=dict)
-    conditions: tuple[str, ...] = ()
-    models: tuple[str, ...] = ()
-    linearisation: str = "describing"
-    extension_rows: list[dict] = field(default_factory=list)  # knee-extension sweeps
-
-    @property
-    def failed(self) -> bool:
-        return self.n_failed > 0
 
 
 def case_label(grid: SweepGrid, spec: CaseSpec) -> str:
@@ -220,7 +176,6 @@ def run_sweep(
     start = time.perf_counter()
     grid = build_grid(scenario, source)
     out = Path(output) if output is not None else Path(scenario.output.path)
-    ex_cfg = scenario.sweep.execution
     previous = _previous_cases(out, resume)
     run = _SweepRun(grid, out, reporter)
     reused = []
@@ -231,9 +186,7 @@ def run_sweep(
             reused.append(rec)
     meta = [{"label": c.label, "hash": c.hash, "deficiencies": c.deficiencies}
             for c in grid.conditions]  # fmt: skip
-    executor = make_executor(grid.knee, execution.executor or ex_cfg.executor,
-                             execution.workers or ex_cfg.workers,
-                             execution.scheduler or ex_cfg.scheduler)  # fmt: skip
+    executor = execution.make_executor(grid.knee, scenario.sweep.execution)
     status, created = "interrupted", False
     try:
         _remove_stale_temporaries(out)

@@ -1,0 +1,72 @@
+"""What every sweep runner shares: execution settings, progress reporting, the summary.
+
+Both grids (the nervous-leg frequency sweep, :mod:`kneesim.study.sweep`, and the
+knee-extension sweep, :mod:`kneesim.study.extension_sweep`) run on these.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Protocol
+
+from kneesim.model.knee import KneeModel
+from kneesim.study.executors import Executor, make_executor
+from kneesim.study.schema import Execution
+
+#: How often the executor is polled so the progress display can refresh [s].
+POLL_INTERVAL_S = 0.5
+
+
+class SweepReporter(Protocol):
+    """Receives progress; the CLI shows it (rich on a terminal, plain lines otherwise)."""
+
+    def started(self, total: int, reused: int, executor: str) -> None: ...
+    def case_finished(self, record, label: str, done: int, failed: int) -> None: ...
+    def tick(self, done: int, failed: int) -> None: ...
+    def message(self, text: str) -> None: ...
+
+
+class SilentSweepReporter:
+    def started(self, total, reused, executor): ...
+    def case_finished(self, record, label, done, failed): ...
+    def tick(self, done, failed): ...
+    def message(self, text): ...
+
+
+@dataclass
+class ExecutionSettings:
+    """Executor choice; ``None`` fields fall back to the scenario's ``sweep.execution``."""
+
+    executor: str | None = None
+    workers: int | None = None
+    scheduler: str | None = None
+
+    def make_executor(self, knee: KneeModel, configured: Execution) -> Executor:
+        """The executor these settings choose, the scenario's ``sweep.execution`` otherwise."""
+        return make_executor(knee, self.executor or configured.executor,
+                             self.workers or configured.workers,
+                             self.scheduler or configured.scheduler)  # fmt: skip
+
+
+@dataclass
+class SweepSummary:
+    """What a sweep did: counts, failures, analysis, where the file is."""
+
+    output: Path
+    n_cases: int = 0
+    n_failed: int = 0
+    n_reused: int = 0
+    wall_time_s: float = 0.0
+    executor: str = ""
+    failures: list[dict] = field(default_factory=list)
+    peaks: list[dict] = field(default_factory=list)
+    modes: dict[tuple[int, int, str], list] = field(default_factory=dict)
+    conditions: tuple[str, ...] = ()
+    models: tuple[str, ...] = ()
+    linearisation: str = "describing"
+    extension_rows: list[dict] = field(default_factory=list)  # knee-extension sweeps
+
+    @property
+    def failed(self) -> bool:
+        return self.n_failed > 0
