@@ -48,6 +48,6 @@ clean:
 clean-cache:
 	rm -rf "$${XDG_CACHE_HOME:-$$HOME/.cache}/kneesim"
 
-# Check the default knee against the calibration targets C1-C4 (a few minutes).
+# Grade the default knee against the physiological (P1-P4) and thesis (C1-C4, D1) targets (minutes).
 calibration: $(STAMP)
-	$(BIN)/python -m kneesim.analysis.calibration results/calibration.json
+	$(BIN)/kneesim check -o results/check.md

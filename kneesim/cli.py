@@ -180,6 +180,84 @@ def plot(
         console.print(f"wrote {p}", highlight=False)
 
 
+@app.command("parameter-sets")
+def parameter_sets() -> None:
+    """List the shipped parameter sets (a scenario picks one with parameters.set: NAME)."""
+    from kneesim.parameters import describe_parameter_sets
+
+    for name, description, default in describe_parameter_sets():
+        console.print(f"{name}{' (default)' if default else ''}: {description}", highlight=False)
+
+
+@app.command()
+def check(
+    parameter_set: Annotated[str | None, typer.Option(
+        "--set", help="shipped parameter set to check (default: the default set)")] = None,
+    parameters: Annotated[Path | None, typer.Option(
+        "--parameters", help="parameter-set YAML file to check instead of a shipped set")] = None,
+    output: Annotated[Path, typer.Option(
+        "-o", "--output", help="report file: .json, .md (Markdown table) or .csv")
+    ] = Path("results/check.json"),
+    frequencies: Annotated[str | None, typer.Option(
+        "--frequencies", "-f", help="nervous-leg grid [Hz]: comma list or start:stop:step "
+        "(default 5:40:1)")] = None,
+    static_only: Annotated[bool, typer.Option(
+        "--static-only", help="only the static targets P1-P4 and C1 (seconds, not minutes)")
+    ] = False,
+) -> None:
+    """Grade a parameter set against the physiological (P1-P4) and thesis targets (C1-C4, D1).
+
+    Prints a table of target, value and pass/fail, writes it to --output, and exits 1 if a
+    target is missed.
+    """
+    from kneesim.model.knee import build_knee_model
+    from kneesim.parameters import DEFAULT_SET_NAME, load_parameter_set, parameter_set_path
+    from kneesim.study import check as checking
+    from kneesim.study.grid import parse_frequencies
+
+    try:
+        if parameter_set is not None and parameters is not None:
+            raise KneesimUserError("give --set or --parameters, not both", key="--set")
+        if output.suffix not in (".json", ".md", ".csv"):
+            raise KneesimUserError("the report file must end in .json, .md or .csv",
+                                   key="--output")  # fmt: skip
+        path = parameters or parameter_set_path(parameter_set or DEFAULT_SET_NAME, key="--set")
+        params, profiles, _ = load_parameter_set(path)
+        grid = checking.DEFAULT_GRID_HZ if frequencies is None else parse_frequencies(frequencies)
+    except KneesimUserError as exc:
+        fail_usage(exc)
+    err_console.print(f"checking {params.name} ({path.name})"
+                      + ("" if static_only else f", nervous leg at {len(grid)} frequencies "
+                         "x 3 conditions (minutes)"), highlight=False)  # fmt: skip
+    report = checking.run_check(build_knee_model(params, profiles), params.name, grid,
+                                nervous_leg=not static_only)  # fmt: skip
+    _print_check(report)
+    text = {".json": lambda r: json.dumps(r.as_dict(), indent=1) + "\n",
+            ".md": checking.markdown_table, ".csv": checking.csv_table}[output.suffix](report)
+    output.parent.mkdir(parents=True, exist_ok=True)
+    partial = output.with_name(f".{output.name}.partial")
+    partial.write_text(text, encoding="utf-8")
+    partial.replace(output)
+    err_console.print(f"wrote {output}", highlight=False)
+    if not report.all_passed:
+        raise typer.Exit(EXIT_FAILED)
+
+
+def _print_check(report) -> None:
+    from rich.table import Table
+    from rich.text import Text
+
+    from kneesim.study.check import report_rows
+
+    table = Table(title=f"kneesim check: {report.parameter_set}")
+    for column in ("#", "test", "target", "value", "result"):
+        table.add_column(column)
+    for row in report_rows(report):
+        style = "green" if row[-1] == "PASS" else "red"
+        table.add_row(*(Text(c) for c in row[:-1]), Text(row[-1], style=style))
+    console.print(table)
+
+
 @app.command("fit-viscoelastic")
 def fit_viscoelastic(
     curves: Annotated[Path, typer.Argument(help="multi-rate curves CSV")],

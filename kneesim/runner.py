@@ -19,7 +19,9 @@ from kneesim.exercises.knee_extension import (
     run_knee_extension,
     solve_extension_equilibrium,
 )
+from kneesim.exercises.laxity import run_laxity
 from kneesim.exercises.nervous_leg import NervousLegSettings, nervous_leg_model, run_nervous_leg
+from kneesim.exercises.passive_flexion import run_passive_flexion
 from kneesim.exercises.seated import solve_seated_equilibrium
 from kneesim.model.integrate import SolverOptions
 from kneesim.model.knee import KneeModel, build_knee_model, resolve_strengths
@@ -27,6 +29,12 @@ from kneesim.output.drawer_results import DRAWER_GROUP, write_drawer
 from kneesim.output.extension_results import EXTENSION_GROUP, write_knee_extension
 from kneesim.output.hdf5 import atomic_h5
 from kneesim.output.provenance import provenance
+from kneesim.output.quasistatic_results import (
+    LAXITY_GROUP,
+    PASSIVE_FLEXION_GROUP,
+    write_laxity,
+    write_passive_flexion,
+)
 from kneesim.output.results import (
     write_equilibrium,
     write_frequency_response,
@@ -113,6 +121,8 @@ def run_scenario(
     if scenario.exercise == "knee_extension":
         return _run_knee_extension(scenario, scenario_path, knee, strengths, header, summary,
                                    reporter, start)  # fmt: skip
+    if scenario.exercise in QUASI_STATIC:
+        return _run_quasi_static(scenario, knee, strengths, header, summary, reporter, start)
     try:
         eq = solve_seated_equilibrium(knee, strengths, np.radians(scenario.knee.flexion_deg))
     except SolverFailure as exc:
@@ -188,6 +198,36 @@ def _run_drawer(scenario, knee, strengths, header, summary, reporter, start) -> 
         write_drawer(f.create_group(DRAWER_GROUP), result)
         f.attrs["status"] = "ok"
     reporter.message(f"drawer: {len(result.displacement_m)} displacements, {settings.mode} mode")
+    summary.wall_time_s = time.perf_counter() - start
+    return summary
+
+
+#: Quasi-static tibial-equilibrium exercises: run function, HDF5 group, writer, and how the
+#: result is summarised in one line.
+QUASI_STATIC = {
+    "passive_flexion": (run_passive_flexion, PASSIVE_FLEXION_GROUP, write_passive_flexion,
+                        lambda r: f"passive flexion: {len(r.flexion_rad)} angles, "
+                        f"{np.degrees(r.flexion_rad[0]):g}-{np.degrees(r.flexion_rad[-1]):g} deg"),
+    "laxity": (run_laxity, LAXITY_GROUP, write_laxity,
+               lambda r: f"laxity: {r.force_n[-1]:+.1f} N at {np.degrees(r.flexion_rad):g} deg "
+               f"-> {r.final_translation_m * 1e3:+.2f} mm anterior translation"),
+}  # fmt: skip
+
+
+def _run_quasi_static(scenario, knee, strengths, header, summary, reporter, start) -> RunSummary:
+    """Passive flexion or a laxity test: tibial equilibria, one HDF5 group."""
+    run, group, writer, describe = QUASI_STATIC[scenario.exercise]
+    header["solver"] = {"equilibrium": "least_squares lm, continuation"}
+    try:
+        result = run(knee, strengths, getattr(scenario, scenario.exercise))
+    except SolverFailure as exc:
+        return _record_failure(summary, header, scenario.exercise.replace("_", " "), exc,
+                               reporter)  # fmt: skip
+    with atomic_h5(summary.output) as f:
+        write_header(f, **header)
+        writer(f.create_group(group), result)
+        f.attrs["status"] = "ok"
+    reporter.message(describe(result))
     summary.wall_time_s = time.perf_counter() - start
     return summary
 

@@ -7,6 +7,12 @@ import pytest
 
 from kneesim.runner import run_scenario
 
+#: The group each exercise's result is written to.
+RESULT_GROUP = {
+    "nervous_leg": "equilibrium", "static_equilibrium": "equilibrium", "drawer": "drawer",
+    "knee_extension": "knee_extension", "passive_flexion": "passive_flexion",
+    "laxity": "laxity",
+}  # fmt: skip
 SCENARIOS = sorted((Path(__file__).resolve().parent.parent / "scenarios").glob("*.yaml"))
 
 
@@ -16,4 +22,4 @@ def test_shipped_scenario_runs(path, tmp_path):
     assert not summary.failed
     with h5py.File(summary.output) as f:
         assert f.attrs["status"] == "ok"
-        assert "equilibrium" in f or "drawer" in f or "knee_extension" in f
+        assert RESULT_GROUP[f.attrs["exercise"]] in f

@@ -136,3 +136,23 @@ def find_resonances(
         peaks.append(Peak(float(f[k]), float(r[k]), int(original[k]), float(f[k]), float(r[k]),
                           prominence, True))  # fmt: skip
     return peaks
+
+
+def interior_peak(freqs: np.ndarray, values: np.ndarray) -> tuple[float, float] | None:
+    """Frequency and height of the global maximum when it is interior, or None.
+
+    The maximum of the samples and its two neighbours define a parabola (any spacing); its
+    vertex is the peak. A maximum at either end of the grid is not a peak (None).
+    """
+    k = int(np.argmax(values))
+    if k == 0 or k == len(values) - 1:
+        return None
+    f0, f1, f2 = freqs[k - 1 : k + 2]
+    y0, y1, y2 = values[k - 1 : k + 2]
+    # vertex of the parabola through three (not necessarily equally spaced) points
+    denom = (f0 - f1) * (f0 - f2) * (f1 - f2)
+    a = (f2 * (y1 - y0) + f1 * (y0 - y2) + f0 * (y2 - y1)) / denom
+    b = (f2**2 * (y0 - y1) + f1**2 * (y2 - y0) + f0**2 * (y1 - y2)) / denom
+    c = (f1 * f2 * (f1 - f2) * y0 + f2 * f0 * (f2 - f0) * y1 + f0 * f1 * (f0 - f1) * y2) / denom
+    f_peak = -b / (2 * a)
+    return float(f_peak), float(a * f_peak**2 + b * f_peak + c)

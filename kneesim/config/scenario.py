@@ -16,7 +16,10 @@ from kneesim.config.yaml_io import load_yaml_mapping, validation_error_to_user_e
 from kneesim.errors import KneesimUserError
 from kneesim.exercises.drawer import DrawerBlock
 from kneesim.exercises.knee_extension import KneeExtensionBlock
+from kneesim.exercises.laxity import LaxityBlock
+from kneesim.exercises.passive_flexion import PassiveFlexionBlock
 from kneesim.model.knee import FIBRE_NAMES, LIGAMENT_FIBRES
+from kneesim.parameters import parameter_set_path
 
 #: Table 6 of the thesis: A f^2 = 0.625 m Hz^2, i.e. a constant acceleration amplitude
 #: A (2 pi f)^2 = 24.67 m/s^2.
@@ -125,10 +128,20 @@ class Knee(_Strict):
 
 
 class Parameters(_Strict):
+    set: str | None = Field(
+        None, description="name of a shipped parameter set (kneesim parameter-sets lists "
+        "them); default: the default set; not together with file",
+    )  # fmt: skip
     file: str | None = Field(None, description="parameter-set YAML, relative to the scenario")
     overrides: dict[str, Any] = Field(
         default_factory=dict, description="dotted-key overrides, e.g. contact.coarse_points: 512"
     )
+
+    @model_validator(mode="after")
+    def _one_source(self) -> Parameters:
+        if self.set is not None and self.file is not None:
+            raise ValueError("give either set (a shipped parameter set) or file, not both")
+        return self
 
 
 class Output(_Strict):
@@ -139,7 +152,10 @@ class Output(_Strict):
 class Scenario(_Strict):
     """A kneesim study."""
 
-    exercise: Literal["nervous_leg", "static_equilibrium", "drawer", "knee_extension"] = Field(
+    exercise: Literal[
+        "nervous_leg", "static_equilibrium", "drawer", "knee_extension", "passive_flexion",
+        "laxity",
+    ] = Field(
         "nervous_leg", description="which test to run"
     )
     description: str = ""
@@ -165,6 +181,16 @@ class Scenario(_Strict):
         default_factory=KneeExtensionBlock,
         description="knee extension (exercise: knee_extension), thesis chapter VI",
     )
+    passive_flexion: PassiveFlexionBlock = Field(
+        default_factory=PassiveFlexionBlock,
+        description="passive flexion (exercise: passive_flexion): femur fixed, the knee "
+        "flexed quasi-statically, the tibia relaxed under a small compressive load",
+    )
+    laxity: LaxityBlock = Field(
+        default_factory=LaxityBlock,
+        description="clinical laxity test (exercise: laxity): a force along the tibial "
+        "anterior axis at a held flexion (Lachman, anterior and posterior drawer)",
+    )
 
     @model_validator(mode="after")
     def _known_names(self) -> Scenario:
@@ -188,7 +214,12 @@ def load_scenario(path: Path) -> tuple[Scenario, dict[str, Any]]:
 
 
 def resolve_parameter_file(scenario: Scenario, scenario_path: Path) -> Path | None:
-    """Parameter file path, relative to the scenario's folder; checked to exist."""
+    """Parameter file of the scenario: a named set's, or ``file`` relative to the scenario.
+
+    None means the default set. A ``file`` is checked to exist.
+    """
+    if scenario.parameters.set is not None:
+        return parameter_set_path(scenario.parameters.set, str(scenario_path))
     if scenario.parameters.file is None:
         return None
     p = Path(scenario.parameters.file)

@@ -11,6 +11,12 @@ from kneesim.errors import KneesimUserError
 from kneesim.output.drawer_results import DRAWER_GROUP, plot_drawer
 from kneesim.output.extension_results import EXTENSION_GROUP, plot_knee_extension
 from kneesim.output.hdf5 import open_for_reading
+from kneesim.output.quasistatic_results import (
+    LAXITY_GROUP,
+    PASSIVE_FLEXION_GROUP,
+    plot_laxity,
+    plot_passive_flexion,
+)
 
 MM_PER_M = 1e3
 
@@ -89,6 +95,8 @@ def plot_result(path: Path, output: Path | None = None) -> list[Path]:
             return plot_drawer(f[DRAWER_GROUP], base.with_suffix(""))
         if EXTENSION_GROUP in f:
             return plot_knee_extension(f[EXTENSION_GROUP], base.with_suffix(""))
+        if PASSIVE_FLEXION_GROUP in f or LAXITY_GROUP in f:
+            return _plot_quasi_static(f, base.with_suffix(""))
         cases = sorted(f["cases"]) if "cases" in f else []
         with_history = [c for c in cases if "time" in f["cases"][c]]
         if not cases:
@@ -105,3 +113,25 @@ def plot_result(path: Path, output: Path | None = None) -> list[Path]:
             out = base.with_name(f"{base.stem}_frequency_response{base.suffix}")
             written.append(plot_frequency_response(curve, "frequency response", out))
     return written
+
+
+def _study_title(f: h5py.File) -> str:
+    """Parameter set and deficiencies of a single-run file, for figure titles."""
+    import yaml
+
+    scenario = yaml.safe_load(f["scenario"][()]) if "scenario" in f else {}
+    parameters = yaml.safe_load(f["parameters"][()]) if "parameters" in f else {}
+    deficiencies = scenario.get("deficiencies") or {}
+    condition = ", ".join(f"{k} {v:.0%}" for k, v in deficiencies.items()) or "intact"
+    return f"{parameters.get('name', '?')} knee, {condition}"
+
+
+def _plot_quasi_static(f: h5py.File, base: Path) -> list[Path]:
+    title = _study_title(f)
+    if PASSIVE_FLEXION_GROUP in f:
+        g = f[PASSIVE_FLEXION_GROUP]
+        return plot_passive_flexion(g, base, f"passive flexion, {title}, "
+                                    f"{g.attrs['compressive_load_n']:g} N along the tibia")
+    g = f[LAXITY_GROUP]
+    return plot_laxity(g, base, f"laxity test at {np.degrees(g.attrs['flexion_rad']):g} deg, "
+                       f"{title}")

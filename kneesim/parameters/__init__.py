@@ -13,12 +13,39 @@ from kneesim.config.yaml_io import load_yaml_mapping, validation_error_to_user_e
 from kneesim.errors import KneesimUserError
 from kneesim.parameters.schema import BoneProfiles, ParameterSet
 
-DEFAULT_PARAMETER_SET = "default_knee.yaml"
+#: Named parameter sets shipped with kneesim: name -> file in ``kneesim/parameters/data``.
+#: Each file's header says what the set is and where every value comes from
+#: (docs/parameter-sets.md compares them).
+PARAMETER_SETS = {
+    "lenhart2015": "lenhart2015_knee.yaml",
+    "granados2015_table5": "granados2015_table5_knee.yaml",
+}
+#: The set used when a scenario names none.
+DEFAULT_SET_NAME = "granados2015_table5"
 
 
 def data_path(name: str) -> Path:
     """Path of a data file shipped in ``kneesim/parameters/data``."""
     return Path(str(resources.files("kneesim.parameters") / "data" / name))
+
+
+def parameter_set_path(name: str, source: str | None = None, key: str = "parameters.set") -> Path:
+    """File of the named parameter set; a user error naming the known sets otherwise."""
+    if name not in PARAMETER_SETS:
+        known = ", ".join(PARAMETER_SETS)
+        raise KneesimUserError(f"unknown parameter set {name!r}; use one of {known} "
+                               "(kneesim parameter-sets lists them)", source=source, key=key)
+    return data_path(PARAMETER_SETS[name])
+
+
+def describe_parameter_sets() -> list[tuple[str, str, bool]]:
+    """``(name, description, is_default)`` of every shipped set."""
+    out = []
+    for name, file in PARAMETER_SETS.items():
+        raw = load_yaml_mapping(data_path(file))
+        out.append((name, " ".join(str(raw.get("description", "")).split()),
+                    name == DEFAULT_SET_NAME))
+    return out
 
 
 def apply_overrides(data: dict[str, Any], overrides: dict[str, Any], source: str) -> dict:
@@ -53,7 +80,7 @@ def load_parameter_set(
     Returns the validated set, its bone profiles and the resolved parameter file path.
     ``source`` names the scenario the overrides came from (for error messages).
     """
-    path = data_path(DEFAULT_PARAMETER_SET) if path is None else Path(path)
+    path = parameter_set_path(DEFAULT_SET_NAME) if path is None else Path(path)
     raw = load_yaml_mapping(path)
     if overrides:
         raw = apply_overrides(raw, overrides, source or str(path))

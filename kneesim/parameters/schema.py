@@ -1,4 +1,4 @@
-"""Pydantic schema of a parameter set (``kneesim/parameters/data/default_knee.yaml``).
+"""Pydantic schema of a parameter set (``kneesim/parameters/data/*_knee.yaml``).
 
 Field names carry their unit as a suffix; the YAML file carries the source of every value.
 Unknown keys are rejected so that a misspelt override cannot silently do nothing.

@@ -1,9 +1,9 @@
-"""The peak locator used for the calibration report."""
+"""The peak locator used by the calibration check (kneesim check)."""
 
 import numpy as np
 import pytest
 
-from kneesim.analysis.calibration import interior_peak
+from kneesim.analysis.resonance import interior_peak
 
 
 def test_parabola_vertex_between_grid_points():

@@ -1,9 +1,16 @@
-# kneesim default knee: parameter set "default_knee".
+# kneesim parameter set "granados2015_table5": the thesis's Table 5 ligament insertions on
+# the lenhart2015 articular profiles (the default knee of kneesim up to version 0.1).
+# Finding: the Table 5 femoral insertions lie anterior and distal of the flexion axis of the
+# lenhart2015 profiles, so flexion stretches fibres whose slack lengths are set at full
+# extension; seated at 90 degrees with no muscle force this knee holds ACLpos 655 N, MCLant
+# 251 N and PCLant 176 N against 1.05 kN of tibio-femoral contact (a real seated knee
+# carries the ~25 N of the leg's weight). Kept to reproduce earlier results; see
+# docs/parameter-sets.md. The default set is "lenhart2015" (lenhart2015_knee.yaml).
 # Units are in every key's suffix (SI: m, kg, s, N, rad). Every value cites its source or
 # says it was calibrated (and against which target of the calibration, see README).
 # Frames: each bone's local frame is the thesis's Table 5 knee frame at full extension
 # (+x anterior, +y proximal, origin at the knee; femur and tibia frames coincide there).
-name: default_knee
+name: granados2015_table5
 description: >-
   Right knee in the sagittal plane: Granados (2015) Table 5 ligament insertions,
   OpenSim-JAM lenhart2015 articular profiles, Blankevoort-type ligament constants,

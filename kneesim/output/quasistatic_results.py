@@ -1,0 +1,246 @@
+"""HDF5 layouts and plots of the passive-flexion and laxity exercises.
+
+Each layout is declared once as a table of :class:`Field` rows (path, units, dimension
+names, description, how to get it from the result); :func:`write_layout` writes it with
+HDF5 dimension scales, so ``xarray.open_dataset(path, group=..., engine="h5netcdf")``
+reads named dimensions (``flexion``, ``step``, ``fibre``, ``component``) with coordinates.
+
+Passive flexion, group ``/passive_flexion`` (``k`` angles, ``n`` fibres)::
+
+    flexion                      (flexion,)             rad   knee flexion (coordinate)
+    fibres/length, strain, force (flexion, fibre)       m, 1, N
+    contact/force                (flexion, component)   N     on the tibia, global X, Y
+    contact/magnitude            (flexion,)             N
+    contact/point_on_tibia       (flexion, component)   m     tibial frame x, y
+    contact/area                 (flexion,)             m^2
+    tibia/origin_in_femur        (flexion, component)   m     femoral frame x, y
+    tibia/femoral_axis_on_tibia  (flexion, component)   m     posterior condyle centre
+    tibia/anterior_translation   (flexion,)             m     from the first angle
+    tibia/pose                   (flexion, pose)        m, m, rad (per-column units attr)
+    evaluations                  (flexion,)             1
+
+Laxity, group ``/laxity`` (``k`` force steps)::
+
+    force                        (step,)                N     applied, anterior positive
+    translation                  (step,)                m     anterior tibial translation
+    fibres/length, strain, force (step, fibre)          m, 1, N
+    contact/force, point_on_tibia (step, component)     N, m
+    hold_moment                  (step,)                N m   moment of the flexion hold
+    tibia/pose                   (step, pose)
+    evaluations                  (step,)                1
+
+Plots read the file only (matplotlib, Agg backend).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from kneesim.exercises.laxity import LaxityResult
+from kneesim.exercises.passive_flexion import PassiveFlexionResult
+from kneesim.output.hdf5 import string_array, write_dims, write_scale
+
+PASSIVE_FLEXION_GROUP = "passive_flexion"
+LAXITY_GROUP = "laxity"
+MM_PER_M = 1e3
+PLOT_DPI = 120
+COMPONENTS = ("x", "y")
+POSE_COLUMNS = ("x", "y", "theta")
+
+
+@dataclass(frozen=True)
+class Field:
+    """One dataset of a layout: where, in what unit, along which dimensions, from what."""
+
+    path: str
+    units: str
+    dims: tuple[str, ...]
+    description: str
+    get: Callable[[object], np.ndarray]
+
+
+def _fibre_fields(step: str) -> tuple[Field, ...]:
+    return (
+        Field("fibres/length", "m", (step, "fibre"), "fibre length", lambda r: r.fibre_length_m),
+        Field("fibres/strain", "1", (step, "fibre"), "fibre strain (L - L0) / L0",
+              lambda r: r.fibre_strain),
+        Field("fibres/force", "N", (step, "fibre"), "fibre tension (elastic law, alpha = 1)",
+              lambda r: r.fibre_force_n),
+    )  # fmt: skip
+
+
+PASSIVE_FLEXION_LAYOUT = (
+    *_fibre_fields("flexion"),
+    Field("contact/force", "N", ("flexion", "component"),
+          "tibio-femoral contact force on the tibia, global X, Y", lambda r: r.contact_force_n),
+    Field("contact/magnitude", "N", ("flexion",), "tibio-femoral contact force magnitude",
+          lambda r: r.contact_magnitude_n),
+    Field("contact/point_on_tibia", "m", ("flexion", "component"),
+          "contact point (force-weighted overlap centroid) in the tibial frame",
+          lambda r: r.contact_point_on_tibia_m),
+    Field("contact/area", "m^2", ("flexion",), "overlap area", lambda r: r.contact_area_m2),
+    Field("tibia/origin_in_femur", "m", ("flexion", "component"),
+          "tibial anatomical origin in the femoral frame", lambda r: r.tibia_origin_in_femur_m),
+    Field("tibia/femoral_axis_on_tibia", "m", ("flexion", "component"),
+          "femoral flexion axis (posterior condyle centre) in the tibial frame",
+          lambda r: r.femoral_axis_on_tibia_m),
+    Field("tibia/anterior_translation", "m", ("flexion",),
+          "anterior tibial translation from the first angle, along the tibial axis",
+          lambda r: r.tibia_anterior_m),
+    Field("tibia/pose", "m, m, rad", ("flexion", "pose"),
+          "tibial anatomical-frame pose X, Y, theta (femur fixed at the origin)",
+          lambda r: r.tibia_pose),
+    Field("evaluations", "1", ("flexion",), "equilibrium residual evaluations",
+          lambda r: r.evaluations),
+)  # fmt: skip
+
+LAXITY_LAYOUT = (
+    Field("translation", "m", ("step",), "anterior tibial translation from the unloaded pose, "
+          "along the tibial axis at the femoral flexion axis", lambda r: r.translation_m),
+    *_fibre_fields("step"),
+    Field("contact/force", "N", ("step", "component"),
+          "tibio-femoral contact force on the tibia, global X, Y", lambda r: r.contact_force_n),
+    Field("contact/point_on_tibia", "m", ("step", "component"),
+          "contact point in the tibial frame", lambda r: r.contact_point_on_tibia_m),
+    Field("hold_moment", "N m", ("step",), "moment the flexion hold applies to the tibia, "
+          "about its origin", lambda r: r.hold_moment_nm),
+    Field("tibia/pose", "m, m, rad", ("step", "pose"), "tibial anatomical-frame pose",
+          lambda r: r.tibia_pose),
+    Field("evaluations", "1", ("step",), "equilibrium residual evaluations",
+          lambda r: r.evaluations),
+)  # fmt: skip
+
+
+def write_layout(group: h5py.Group, result, layout, coordinates: dict) -> None:
+    """Write every field of ``layout`` with its dimension scales.
+
+    ``coordinates`` maps each dimension name to ``(values, units, description)``.
+    """
+    scales = {}
+    for dim, (values, units, text) in coordinates.items():
+        scales[dim] = write_scale(group, dim, values, units, text)
+    for field in layout:
+        write_dims(group, field.path, field.get(result), field.units,
+                   [scales[d] for d in field.dims], field.description)  # fmt: skip
+
+
+def _coordinates(step: str, values, units: str, text: str, fibres) -> dict:
+    return {
+        step: (values, units, text),
+        "fibre": (string_array(fibres), "1", "fibre name (Table 4 order)"),
+        "component": (string_array(COMPONENTS), "1", "vector component"),
+        "pose": (string_array(POSE_COLUMNS), "1", "pose column (m, m, rad)"),
+    }
+
+
+def write_passive_flexion(group: h5py.Group, result: PassiveFlexionResult) -> None:
+    """Write a passive-flexion result (layout in the module docstring)."""
+    group.attrs.update({
+        "exercise": "passive_flexion", "compressive_load_n": result.compressive_load_n,
+        "gravity": result.gravity, "ligament_law": "elastic, thesis Eqs. 35-37 (alpha = 1)",
+        "sign_convention": "femur fixed, anatomical frame on the global frame (+X anterior, "
+        "+Y proximal); flexion positive; forces on the tibia",
+    })  # fmt: skip
+    coords = _coordinates("flexion", result.flexion_rad, "rad", "knee flexion",
+                          result.fibre_names)  # fmt: skip
+    write_layout(group, result, PASSIVE_FLEXION_LAYOUT, coords)
+
+
+def write_laxity(group: h5py.Group, result: LaxityResult) -> None:
+    """Write a laxity result (layout in the module docstring)."""
+    group.attrs.update({
+        "exercise": "laxity", "flexion_rad": result.flexion_rad,
+        "compressive_load_n": result.compressive_load_n, "gravity": result.gravity,
+        "final_translation_m": result.final_translation_m,
+        "ligament_law": "elastic, thesis Eqs. 35-37 (alpha = 1)",
+        "sign_convention": "force and translation along the tibial anterior axis, anterior "
+        "positive; translation relative to the unloaded pose",
+    })  # fmt: skip
+    coords = _coordinates("step", result.force_n, "N", "applied force, anterior positive",
+                          result.fibre_names)  # fmt: skip
+    coords["force"] = coords.pop("step")
+    write_layout(group, result, _renamed(LAXITY_LAYOUT, "step", "force"), coords)
+
+
+def _renamed(layout, old: str, new: str):
+    return tuple(Field(f.path, f.units, tuple(new if d == old else d for d in f.dims),
+                       f.description, f.get) for f in layout)  # fmt: skip
+
+
+# ------------------------------------------------------------------------------------------
+# Plots
+# ------------------------------------------------------------------------------------------
+
+
+def _figure(rows: int, sharex: bool):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(rows, 1, figsize=(7, 3.2 * rows), sharex=sharex)
+    return plt, fig, np.atleast_1d(axes)
+
+
+def _fibre_names(group: h5py.Group) -> list[str]:
+    return [n.decode() if isinstance(n, bytes) else str(n) for n in group["fibre"][:]]
+
+
+def plot_passive_flexion(group: h5py.Group, base: Path, title: str) -> list[Path]:
+    """Fibre strain and force, contact force and point, tibial translation against flexion."""
+    plt, fig, axes = _figure(4, sharex=True)
+    flexion = np.degrees(group["flexion"][:])
+    names = _fibre_names(group)
+    for j, name in enumerate(names):
+        axes[0].plot(flexion, group["fibres/strain"][:, j], label=name)
+        axes[1].plot(flexion, group["fibres/force"][:, j], label=name)
+    axes[0].set_ylabel("fibre strain [-]")
+    axes[0].axhline(0.0, color="k", lw=0.5)
+    axes[1].set_ylabel("fibre force [N]")
+    axes[0].legend(ncol=5, fontsize=7)
+    axes[2].plot(flexion, group["contact/magnitude"][:], "k")
+    axes[2].set_ylabel("TF contact force [N]")
+    axes[3].plot(flexion, group["contact/point_on_tibia"][:, 0] * MM_PER_M,
+                 label="contact point on the tibia (x)")
+    axes[3].plot(flexion, group["tibia/anterior_translation"][:] * MM_PER_M,
+                 label="anterior tibial translation")  # fmt: skip
+    axes[3].set_ylabel("[mm]")
+    axes[3].legend(fontsize=8)
+    axes[-1].set_xlabel("knee flexion [deg]")
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    axes[0].set_title(title)
+    out = base.with_name(f"{base.name}_passive_flexion.png")
+    fig.tight_layout()
+    fig.savefig(out, dpi=PLOT_DPI)
+    plt.close(fig)
+    return [out]
+
+
+def plot_laxity(group: h5py.Group, base: Path, title: str) -> list[Path]:
+    """Force against translation (the clinical curve) and the fibre forces against force."""
+    plt, fig, axes = _figure(2, sharex=False)
+    force = group["force"][:]
+    axes[0].plot(group["translation"][:] * MM_PER_M, force, "k-o", ms=3)
+    axes[0].set_xlabel("anterior tibial translation [mm]")
+    axes[0].set_ylabel("anterior force [N]")
+    names = _fibre_names(group)
+    for j, name in enumerate(names):
+        if np.max(group["fibres/force"][:, j]) > 0.0:
+            axes[1].plot(force, group["fibres/force"][:, j], label=name)
+    axes[1].set_xlabel("anterior force on the tibia [N]")
+    axes[1].set_ylabel("fibre force [N]")
+    axes[1].legend(fontsize=8)
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    axes[0].set_title(title)
+    out = base.with_name(f"{base.name}_laxity.png")
+    fig.tight_layout()
+    fig.savefig(out, dpi=PLOT_DPI)
+    plt.close(fig)
+    return [out]

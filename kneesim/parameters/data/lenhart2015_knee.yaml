@@ -1,0 +1,163 @@
+# kneesim parameter set "lenhart2015": one consistent knee. Articular profiles, ligament
+# insertions, stiffnesses and slack lengths all come from the same OpenSim-JAM lenhart2015
+# knee (Lenhart, Kaiser, Smith and Thelen 2015, Ann Biomed Eng 43:2675; jam-resources
+# commit bc766721, models/knee_healthy/lenhart2015, Apache-2.0), in the thesis's Table 5
+# frame. The default knee of kneesim. Values marked CALIBRATED were tuned against the
+# targets named next to them (docs/calibration.md); the rest cite their sources.
+# Units are in every key's suffix (SI: m, kg, s, N, rad).
+# Frames: each bone's local frame is the thesis's Table 5 knee frame at full extension
+# (+x anterior, +y proximal, origin at the knee; femur and tibia frames coincide there).
+name: lenhart2015
+description: >-
+  Right knee in the sagittal plane, one source: OpenSim-JAM lenhart2015 articular profiles
+  and ligament strands (bundle means, stiffness summed, slack lengths at the strands'
+  strains), Winter (Dempster) segment inertias for a stated body, calibrated cartilage
+  stiffness.
+bone_profiles: bone_profiles.yaml
+
+gravity_m_per_s2: 9.80665   # standard gravity (ISO 80000-3)
+
+body:
+  # The subject the segments are scaled from. Height: 1.75 m (ESTIMATE, a typical adult
+  # height). Mass: CALIBRATED so that the static ankle reaction of the seated equilibrium is
+  # 78.5 N (target C1, Granados 2015 section 5.4); see README "Calibration".
+  height_m: 1.75
+  mass_kg: 60.3
+
+segments:
+  # Winter, Biomechanics and Motor Control of Human Movement (4th ed., 2009), Table 4.1
+  # (Dempster's data), as tabulated in BMClab/BMC data/BSP_DempsterWinter.txt:
+  #   thigh (GTR-KJC): mass 0.100 M, CoM 0.433 L from proximal end, Rg 0.323 L about CoM;
+  #   foot + leg (KJC-MMAL): mass 0.061 M, CoM 0.606 L from knee, Rg 0.416 L about CoM.
+  # Segment lengths as fractions of height: thigh 0.245 H, leg (knee-ankle) 0.246 H
+  # (Winter 2009, Fig. 4.1, after Drillis and Contini 1966).
+  femur:
+    mass_fraction: 0.100
+    length_fraction_of_height: 0.245
+    com_fraction_from_proximal: 0.433
+    radius_of_gyration_fraction: 0.323
+  tibia:
+    mass_fraction: 0.061
+    length_fraction_of_height: 0.246
+    com_fraction_from_proximal: 0.606
+    radius_of_gyration_fraction: 0.416
+  # Knee joint centre in the Table 5 frame: midpoint of the femoral LCL and MCLs insertions
+  # of lenhart2015 (bundle means, the epicondyles; the transepicondylar midpoint is the
+  # usual knee-centre landmark, Wu et al. 2002 ISB recommendation). The long axes of femur
+  # (knee->hip) and tibia (knee->ankle) are taken along +y and -y of the Table 5 frame.
+  knee_centre_m: [-0.0206, 0.0349]
+
+ligaments:
+  # Insertions, stiffness and reference strains: the lenhart2015 strands mapped onto the ten
+  # fibres by kneesim.parameters.lenhart2015 (bundle -> fibre in `bundle`; insertions are
+  # the bundle's mean strand end points projected on the sagittal plane; stiffness_n is the
+  # sum of the strands' Blankevoort linear stiffnesses [N per unit strain]; reference_strain
+  # is the mean of the strands' 3D strains at the default pose, full extension, so
+  # L0 = L_2D / (1 + reference_strain) gives each fibre the strands' strain there; PFL,
+  # mPFL, lPFL and every wrap surface are dropped). `python -m kneesim.parameters.lenhart2015`
+  # prints these rows; tests/test_parameter_sets.py checks them against the CSV.
+  # Law: thesis Eqs. 35-37 with eps0 from slope continuity (k_l = 4 k_q eps0 L0) from the
+  # Blankevoort (1991) constants: k_q = k / (4 eps_l L0^2), k_l = k / L0, eps0 = eps_l.
+  # eps_l = 0.03 (transition strain 0.06, Blankevoort and Huiskes 1991, as in OpenSim
+  # Blankevoort1991Ligament and lenhart2015).
+  transition_strain_eps0: 0.03
+  fibres:
+    ACLant:   {femur_m: [-0.02113, 0.02872], tibia_m: [-0.00538, 0.00538], stiffness_n: 4920, reference_strain: -0.1117, bundle: ACLam}
+    ACLpos:   {femur_m: [-0.02340, 0.02419], tibia_m: [-0.00888, 0.00512], stiffness_n: 4920, reference_strain: -0.0300, bundle: ACLpl}
+    PCLant:   {femur_m: [-0.01658, 0.02326], tibia_m: [-0.03337, -0.00265], stiffness_n: 4500, reference_strain: -0.0200, bundle: PCLal}
+    PCLpos:   {femur_m: [-0.01712, 0.01939], tibia_m: [-0.03616, -0.00542], stiffness_n: 1500, reference_strain: -0.0940, bundle: PCLpm}
+    LCL:      {femur_m: [-0.02230, 0.03118], tibia_m: [-0.03402, -0.02420], stiffness_n: 2400, reference_strain: 0.0600, bundle: LCL}
+    MCLant:   {femur_m: [-0.01897, 0.03871], tibia_m: [-0.01105, -0.03839], stiffness_n: 3000, reference_strain: 0.0388, bundle: MCLs}
+    MCLdeep:  {femur_m: [-0.02013, 0.02825], tibia_m: [-0.01858, -0.00580], stiffness_n: 2500, reference_strain: 0.0160, bundle: MCLd}
+    MCLoblq:  {femur_m: [-0.02748, 0.01828], tibia_m: [-0.03623, -0.00956], stiffness_n: 2500, reference_strain: 0.0298, bundle: MCLp}
+    PSCAPmed: {femur_m: [-0.03076, 0.04341], tibia_m: [-0.03988, -0.00728], stiffness_n: 2000, reference_strain: -0.0233, bundle: pCAP}
+    PSCAPlat: {femur_m: [-0.03095, 0.04309], tibia_m: [-0.03900, -0.00856], stiffness_n: 2000, reference_strain: -0.0265, bundle: pCAP}
+
+viscoelastic:
+  # Strain-rate factor alpha(r) = C0 + C1 r + C2 r^2 + C3 r^3 (thesis Eq. 41), fitted with the
+  # thesis's regression (Eqs. 40-41, least squares over 6 rates, reference 0.01 1/s, residual
+  # RMS 0.023) by `kneesim fit-viscoelastic acl_rate_curves.csv`. The curves are generated by
+  # kneesim.parameters.generate_rate_curves from the human-ACL exponential hyperelastic model
+  # with a two-term Prony series of the Ansys Mechanical APDL Technology Showcase, Example 32
+  # (2024 R2; elastic constants attributed there to Pena et al.), in Fung's quasi-linear
+  # viscoelastic reduction; see that file's header. `make viscoelastic-coefficients`
+  # regenerates both. The cubic is held at the range ends outside [0.01, 0.5] 1/s.
+  # Applied to every fibre (the thesis used fibre-specific data; only ACL data with
+  # constants were available).
+  coefficients: [0.9771725414168598, 5.904847407159902, -22.298888571581145, 25.63446667508197]
+  strain_rate_min_per_s: 0.01
+  strain_rate_max_per_s: 0.5
+  source: "acl_rate_curves.csv (Ansys MAPDL Technology Showcase Ex. 32 human ACL, QLV), Eqs. 40-41 fit"
+
+contact:
+  tibiofemoral:
+    # F = k A (thesis section 3.5 / 4.8). CALIBRATED against targets C2-C4 within the
+    # 0.6e8-4e8 N/m^2 range derived from the lenhart2015 cartilage (E = 5 MPa, nu = 0.45,
+    # h = 3-6 mm, width 20-60 mm), see README "Calibration".
+    stiffness_n_per_m2: 0.6e8
+    # Damping: elastic-foundation Hunt-Crossley line load k delta (1 + beta d(delta)/dt),
+    # i.e. a force k beta A v_n and a couple -k beta J omega_rel (README "Gentle start and
+    # contact damping") [s/m]; 0 = the thesis's undamped contact.
+    damping_s_per_m: 0.0
+  patellofemoral:
+    # Patella (curve `patella`) on the femoral trochlea (curve `femur_trochlea`), same law.
+    # Granados (2015) section 6.2 assumes the patello-femoral cartilage has the same stiffness
+    # as the tibio-femoral one; both values equal the tibiofemoral ones above.
+    stiffness_n_per_m2: 0.6e8
+    damping_s_per_m: 0.0
+  # Number of points per curve used only to bracket intersections (the overlap itself is
+  # computed on the exact polynomials).
+  coarse_points: 129
+
+patella:
+  # Third rigid body (knee extension, thesis chapter VI). Its anatomical frame is the Table 5
+  # frame with the patella at the lenhart2015 default pf_r pose (full extension), the pose its
+  # articular curve `patella` in bone_profiles.yaml was cut at.
+  # Mass: lenhart2015.osim body patella_r, 0.39812 kg (OpenSim-JAM, jam-resources
+  # bc766721, models/knee_healthy/lenhart2015).
+  mass_kg: 0.398
+  # Inertia: ESTIMATE, a uniform thin plate in the sagittal plane, I_G = m (h^2 + t^2) / 12
+  # = 0.398 (0.040^2 + 0.020^2) / 12 = 6.63e-5 kg m^2. h = 40 mm: ESTIMATE of the
+  # proximal-distal patellar length (the articular profile alone spans 29.6 mm in y, 47.9 ->
+  # 18.3 mm; the bony poles extend beyond the cartilage; adult patellae are 40-50 mm long,
+  # the lenhart subject is a small adult female). t = 20 mm: ESTIMATE of the
+  # antero-posterior thickness (typical adult patella 20-25 mm).
+  height_m: 0.040
+  thickness_m: 0.020
+  # CoM: ESTIMATE, plate centre = the median ridge at mid-height of the articular profile
+  # (17.8, 32.8) mm moved t/2 = 10 mm anterior: (27.8, 33.0) mm.
+  com_m: [0.0278, 0.0330]
+  # Base (quadriceps tendon attachment): ESTIMATE, the plate's proximal pole, CoM + h/2 =
+  # 20 mm in y, at the anterior half (x = 28 mm). Apex (patellar tendon origin): the mean
+  # patellar end point of the lenhart2015 PT1-PT6 strands, on the plate's distal-anterior
+  # face, so the tendon's insertions and slack length come from one source.
+  base_m: [0.028, 0.053]
+  apex_m: [0.03588, 0.01961]
+
+patellar_tendon:
+  # One fibre from the patellar apex to the tibial tuberosity (thesis 4.5.9), fibre law of
+  # Eqs. 35-37 with eps0 = ligaments.transition_strain_eps0, mapped from the lenhart2015
+  # PT1-PT6 strands like the ligaments: tuberosity = mean tibial end point; stiffness = 6 x
+  # 3000 N/strain = 18000 N/strain (k_l = k / L0 = 389 N/mm; Orozco et al. 2018, Table 1:
+  # 545 N/mm); slack length = 2D length / (1 + mean strand strain 0.0115).
+  # The patellar end is the patella's `apex_m` landmark (the PT strands' mean there).
+  stiffness_n: 18000
+  slack_length_m: 0.04630
+  tibia_m: [0.01376, -0.02167]
+  # Strain-rate factor: that of the PCL anterior fibre (thesis 4.5.9 and 6.2: "similar
+  # viscoelastic properties to PCL anterior, the stiffest ligament in the model").
+  viscoelastic_like: PCLant
+
+quadriceps:
+  # Line of action of the quadriceps resultant: from the patellar base towards this femoral
+  # point. ESTIMATE: 30 mm anterior of the Table 5 origin, 200 mm up the femoral shaft (the
+  # vasti and rectus femoris run along the anterior thigh, nearly parallel to the femur's
+  # long axis; at full extension the line from the base (28, 53) mm is then 0.8 deg from it).
+  origin_femur_m: [0.030, 0.200]
+  # Wrap surface (thesis 4.5.10): the circle fitted (Kasa least squares) to the femoral
+  # trochlea profile over u in [0.4, 0.9], the anterior-distal trochlea into the notch: centre
+  # (-1.3, 32.5) mm, radius 19.2 mm, profile within 0.16 mm of the circle there.
+  wrap_curve: femur_trochlea
+  wrap_curve_u: [0.4, 0.9]
+  # Default force table (knee flexion [deg], force [N]); its derivation is in its header.
+  force_table: quadriceps_force.csv

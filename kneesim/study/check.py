@@ -1,0 +1,314 @@
+"""The physiology and calibration check of a parameter set (``kneesim check``).
+
+Runs, on one knee, the tests a knee must pass before it is tuned to the thesis and the
+thesis's own calibration targets, and grades each against its target:
+
+=====  =====================================================================================
+P1     seated equilibrium at 90 deg (hip and ankle pinned, no muscle): every fibre <= 100 N,
+       tibio-femoral contact <= 200 N (the leg's weight alone loads a relaxed knee)
+P2     passive flexion 0-120 deg, 15 N along the tibia: ACLant near-isometric (strain within
+       0.05 of its 0-deg value over 0-90 deg); ACLpos taut in extension and slack in flexion
+       (strain at 90 deg at least 0.05 below that at 0); PCLant tighter at 90 deg than at 0;
+       PCLpos tighter than PCLant at 0 deg; LCL and both capsule fibres slacker at 90 deg than
+       at 0; no fibre above 150 N (Girgis et al. 1975; Amis and Dawkins 1991; Harner et al.
+       1995)
+P3     the same flexion: the contact point on the tibia moves, over 0-90 deg, no more than
+       2 mm anteriorly and no more than 15 mm posteriorly of its 0-deg place (rollback)
+P4a    Lachman, 25 deg, 134 N anterior: intact 3-10 mm; ACL torn at least 3 mm more
+       (Daniel et al. 1985)
+P4b    posterior drawer, 90 deg, 134 N posterior: intact <= 6 mm; PCL torn 5-12 mm more
+       (Harner and Hoher 1998)
+C1     seated ankle reaction 78.5 N +- 1 % (Granados 2015, 5.4)
+C2     nervous leg, viscoelastic, ACL 10 %: peak relative amplitude at 37 +- 2 Hz (5.5.3)
+C3     ACL 5 %: peak at 32 +- 2 Hz and higher than at 10 % (5.5.3)
+C4     intact: no resonance peak in 5-40 Hz (5.5.4)
+D1     ACL 5 %: at its peak frequency, at least 10 % above the intact knee there
+=====  =====================================================================================
+
+Also reported: the fraction of fibre samples whose strain rate was outside the range the
+strain-rate factor was fitted on (held at the range ends), per nervous-leg condition.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from kneesim.analysis.resonance import interior_peak
+from kneesim.exercises.laxity import (
+    KT1000_FORCE_N,
+    LACHMAN_FLEXION_DEG,
+    POSTERIOR_DRAWER_FLEXION_DEG,
+    LaxityBlock,
+    run_laxity,
+)
+from kneesim.exercises.nervous_leg import (
+    NervousLegSettings,
+    nervous_leg_model,
+    run_nervous_leg,
+    table6_amplitude_m,
+)
+from kneesim.exercises.passive_flexion import PassiveFlexionBlock, run_passive_flexion
+from kneesim.exercises.seated import solve_seated_equilibrium
+from kneesim.model.integrate import SolverOptions
+from kneesim.model.kernel import FIB_CLIPPED
+from kneesim.model.knee import KneeModel, resolve_strengths
+
+MM_PER_M = 1e3
+#: P1 limits [N] (physiological-targets P1).
+SEATED_FIBRE_MAX_N, SEATED_CONTACT_MAX_N = 100.0, 200.0
+#: P2 limits: isometry band and slackening of ACLpos [-], fibre force cap [N].
+ISOMETRY_BAND, ACLPOS_SLACKENING, FLEXION_FIBRE_MAX_N = 0.05, 0.05, 150.0
+#: P2/P3 flexion ranges [deg] and the protocol's compressive load [N].
+FLEXION_STOP_DEG, FLEXION_CHECK_DEG, FLEXION_STEP_DEG = 120.0, 90.0, 5.0
+FLEXION_LOAD_N = 15.0
+#: P3 rollback limits on the tibia [mm].
+ROLLBACK_ANTERIOR_MAX_MM, ROLLBACK_POSTERIOR_MAX_MM = 2.0, 15.0
+#: P4 limits [mm].
+LACHMAN_INTACT_MM, LACHMAN_TORN_EXTRA_MM = (3.0, 10.0), 3.0
+POSTERIOR_INTACT_MAX_MM, POSTERIOR_TORN_EXTRA_MM = 6.0, (5.0, 12.0)
+#: C1: the weight of the thesis's 8.0 kg system [N] and its tolerance [-].
+C1_TARGET_N, C1_RTOL = 78.5, 0.01
+#: C2/C3 peak frequencies and tolerance [Hz]; D1 separation [-].
+C2_TARGET_HZ, C3_TARGET_HZ, PEAK_TOL_HZ = 37.0, 32.0, 2.0
+D1_SEPARATION = 0.10
+#: Nervous-leg settings of the check: viscoelastic, default solver tolerances of
+#: rosenbrock23, at most 3 s per case (the steady state is reached in 0.5-2 s).
+NERVOUS_LEG_MAX_DURATION_S = 3.0
+DEFAULT_GRID_HZ = tuple(float(f) for f in np.arange(5.0, 40.5, 1.0))
+CONDITIONS = {"intact": {}, "ACL 10%": {"ACL": 0.10}, "ACL 5%": {"ACL": 0.05}}
+
+
+@dataclass(frozen=True)
+class TargetResult:
+    """One graded target."""
+
+    target_id: str
+    test: str
+    target: str
+    value: str
+    passed: bool
+    figures: dict = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class CheckReport:
+    """Every graded target and the nervous-leg curves behind C2-C4 and D1."""
+
+    parameter_set: str
+    targets: tuple[TargetResult, ...]
+    grid_hz: tuple[float, ...] = ()
+    relative_amplitude: dict[str, list[float]] = field(default_factory=dict)
+    alpha_clipped_fraction: dict[str, float] = field(default_factory=dict)
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+    @property
+    def all_passed(self) -> bool:
+        return all(t.passed for t in self.targets)
+
+
+# ------------------------------------------------------------------------------------------
+# Physiological targets
+# ------------------------------------------------------------------------------------------
+
+
+def check_seated(knee: KneeModel) -> tuple[TargetResult, TargetResult]:
+    """P1 and C1 from the seated equilibrium at 90 deg."""
+    eq = solve_seated_equilibrium(knee, resolve_strengths({}))
+    fibre_max = float(np.max(eq.fibre_forces_n))
+    worst = knee.fibres[int(np.argmax(eq.fibre_forces_n))].name
+    contact = float(np.hypot(*eq.contact_force_n))
+    p1 = TargetResult(
+        "P1", "seated 90 deg, no muscle", f"fibres <= {SEATED_FIBRE_MAX_N:g} N, contact <= "
+        f"{SEATED_CONTACT_MAX_N:g} N", f"max fibre {fibre_max:.1f} N ({worst}), contact "
+        f"{contact:.1f} N", fibre_max <= SEATED_FIBRE_MAX_N and contact <= SEATED_CONTACT_MAX_N,
+        {"fibre_force_n": dict(zip([f.name for f in knee.fibres],
+                                   eq.fibre_forces_n.round(3).tolist(), strict=True)),
+         "contact_force_n": contact},
+    )  # fmt: skip
+    ankle = float(eq.ankle_reaction_n[1])
+    c1 = TargetResult("C1", "seated ankle reaction", f"{C1_TARGET_N:g} N +- {C1_RTOL:.0%}",
+                      f"{ankle:.2f} N", abs(ankle - C1_TARGET_N) <= C1_RTOL * C1_TARGET_N,
+                      {"ankle_reaction_n": ankle})  # fmt: skip
+    return p1, c1
+
+
+def check_passive_flexion(knee: KneeModel) -> tuple[TargetResult, TargetResult]:
+    """P2 (bundle functions, force cap) and P3 (contact point) from one passive flexion."""
+    block = PassiveFlexionBlock(stop_deg=FLEXION_STOP_DEG, step_deg=FLEXION_STEP_DEG,
+                                compressive_load_n=FLEXION_LOAD_N)  # fmt: skip
+    r = run_passive_flexion(knee, resolve_strengths({}), block)
+    i0, i90 = r.index_of(0.0), r.index_of(FLEXION_CHECK_DEG)
+    strain = {name: r.fibre_strain[:, r.fibre(name)] for name in r.fibre_names}
+    acl_iso = float(np.max(np.abs(strain["ACLant"][: i90 + 1] - strain["ACLant"][i0])))
+    acl_pos_drop = float(strain["ACLpos"][i0] - strain["ACLpos"][i90])
+    slackening = {n: float(strain[n][i90] - strain[n][i0]) for n in ("LCL", "PSCAPmed", "PSCAPlat")}
+    force_max = float(np.max(r.fibre_force_n))
+    worst = r.fibre_names[int(np.argmax(np.max(r.fibre_force_n, axis=0)))]
+    parts = {
+        "ACLant isometric": acl_iso <= ISOMETRY_BAND,
+        "ACLpos slackens": acl_pos_drop >= ACLPOS_SLACKENING,
+        "PCLant tightens": strain["PCLant"][i90] > strain["PCLant"][i0],
+        "PCLpos tighter in extension": strain["PCLpos"][i0] > strain["PCLant"][i0],
+        "LCL, PSCAP slacken": all(v < 0 for v in slackening.values()),
+        "no fibre > 150 N": force_max <= FLEXION_FIBRE_MAX_N,
+    }
+    failed = [k for k, ok in parts.items() if not ok]
+    value = (f"ACLant range {acl_iso:.3f}; ACLpos drop {acl_pos_drop:+.3f}; PCLant "
+             f"{strain['PCLant'][i0]:+.3f} -> {strain['PCLant'][i90]:+.3f}; PCLpos/PCLant at 0 "
+             f"{strain['PCLpos'][i0]:+.3f}/{strain['PCLant'][i0]:+.3f}; max force "
+             f"{force_max:.0f} N ({worst})" + (f"; failed: {', '.join(failed)}" if failed else ""))
+    p2 = TargetResult("P2", "passive flexion 0-120 deg", "bundle functions, fibres <= 150 N",
+                      value, not failed, {"parts": parts, "slackening_0_to_90": slackening})
+    x = r.contact_point_on_tibia_m[: i90 + 1, 0] * MM_PER_M
+    anterior, posterior = float(np.max(x - x[0])), float(np.max(x[0] - x))
+    p3 = TargetResult(
+        "P3", "contact point on the tibia, 0-90 deg",
+        f"<= {ROLLBACK_ANTERIOR_MAX_MM:g} mm anterior, <= {ROLLBACK_POSTERIOR_MAX_MM:g} mm "
+        "posterior", f"{anterior:.1f} mm anterior, {posterior:.1f} mm posterior",
+        anterior <= ROLLBACK_ANTERIOR_MAX_MM and posterior <= ROLLBACK_POSTERIOR_MAX_MM,
+        {"contact_x_mm": x.round(3).tolist()},
+    )  # fmt: skip
+    return p2, p3
+
+
+def _laxity_mm(knee: KneeModel, deficiencies: dict, flexion_deg: float, force_n: float) -> float:
+    block = LaxityBlock(flexion_deg=flexion_deg, force_n=force_n,
+                        compressive_load_n=FLEXION_LOAD_N)  # fmt: skip
+    return run_laxity(knee, resolve_strengths(deficiencies), block).final_translation_m * MM_PER_M
+
+
+def check_laxity(knee: KneeModel) -> tuple[TargetResult, TargetResult]:
+    """P4a (Lachman) and P4b (posterior drawer), intact and with the ligament torn."""
+    intact = _laxity_mm(knee, {}, LACHMAN_FLEXION_DEG, KT1000_FORCE_N)
+    torn = _laxity_mm(knee, {"ACL": 0.0}, LACHMAN_FLEXION_DEG, KT1000_FORCE_N)
+    low, high = LACHMAN_INTACT_MM
+    p4a = TargetResult(
+        "P4a", "Lachman 25 deg, 134 N", f"intact {low:g}-{high:g} mm; ACL torn >= "
+        f"+{LACHMAN_TORN_EXTRA_MM:g} mm", f"intact {intact:.1f} mm, ACL torn {torn:.1f} mm "
+        f"(+{torn - intact:.1f})",
+        low <= intact <= high and torn - intact >= LACHMAN_TORN_EXTRA_MM,
+        {"intact_mm": intact, "acl_torn_mm": torn},
+    )  # fmt: skip
+    intact_p = -_laxity_mm(knee, {}, POSTERIOR_DRAWER_FLEXION_DEG, -KT1000_FORCE_N)
+    torn_p = -_laxity_mm(knee, {"PCL": 0.0}, POSTERIOR_DRAWER_FLEXION_DEG, -KT1000_FORCE_N)
+    low, high = POSTERIOR_TORN_EXTRA_MM
+    p4b = TargetResult(
+        "P4b", "posterior drawer 90 deg, 134 N", f"intact <= {POSTERIOR_INTACT_MAX_MM:g} mm; "
+        f"PCL torn +{low:g}-{high:g} mm", f"intact {intact_p:.1f} mm, PCL torn {torn_p:.1f} mm "
+        f"(+{torn_p - intact_p:.1f})",
+        intact_p <= POSTERIOR_INTACT_MAX_MM and low <= torn_p - intact_p <= high,
+        {"intact_mm": intact_p, "pcl_torn_mm": torn_p},
+    )  # fmt: skip
+    return p4a, p4b
+
+
+def check_physiology(knee: KneeModel) -> list[TargetResult]:
+    """P1-P4 and C1 (the static targets; seconds)."""
+    p1, c1 = check_seated(knee)
+    return [p1, *check_passive_flexion(knee), *check_laxity(knee), c1]
+
+
+# ------------------------------------------------------------------------------------------
+# Nervous-leg targets
+# ------------------------------------------------------------------------------------------
+
+
+def frequency_response(
+    knee: KneeModel, deficiencies: dict, grid_hz, max_duration_s: float
+) -> tuple[np.ndarray, float]:
+    """Viscoelastic relative amplitudes over ``grid_hz`` and the clipped-rate fraction."""
+    strengths = resolve_strengths(deficiencies)
+    eq = solve_seated_equilibrium(knee, strengths)
+    options = SolverOptions(rtol=1e-3, atol=1e-6, method="rosenbrock23")
+    amplitudes, clipped, samples = [], 0.0, 0
+    for f in grid_hz:
+        st = NervousLegSettings(float(f), table6_amplitude_m(f), max_duration_s=max_duration_s)
+        r = run_nervous_leg(nervous_leg_model(knee, strengths, True, eq, st), eq, st, options)
+        amplitudes.append(r.relative_amplitude)
+        clipped += float(np.sum(r.fibre[:, :, FIB_CLIPPED]))
+        samples += r.fibre[:, :, FIB_CLIPPED].size
+    return np.array(amplitudes), clipped / max(samples, 1)
+
+
+def _peak_text(peak) -> str:
+    return "no interior peak" if peak is None else f"peak at {peak[0]:.1f} Hz ({peak[1]:.4f})"
+
+
+def grade_frequency_responses(grid: np.ndarray, curves: dict[str, np.ndarray]) -> list:
+    """C2, C3, C4 and D1 from the intact, ACL 10 % and ACL 5 % curves."""
+    peaks = {label: interior_peak(grid, values) for label, values in curves.items()}
+    p10, p5 = peaks["ACL 10%"], peaks["ACL 5%"]
+    c2 = TargetResult("C2", "nervous leg, ACL 10 %", f"peak at {C2_TARGET_HZ:g} +- "
+                      f"{PEAK_TOL_HZ:g} Hz", _peak_text(p10),
+                      p10 is not None and abs(p10[0] - C2_TARGET_HZ) <= PEAK_TOL_HZ)  # fmt: skip
+    c3_ok = (p5 is not None and abs(p5[0] - C3_TARGET_HZ) <= PEAK_TOL_HZ
+             and (p10 is None or p5[1] > p10[1]))  # fmt: skip
+    c3 = TargetResult("C3", "nervous leg, ACL 5 %", f"peak at {C3_TARGET_HZ:g} +- "
+                      f"{PEAK_TOL_HZ:g} Hz, higher than ACL 10 %", _peak_text(p5), c3_ok)
+    c4 = TargetResult("C4", "nervous leg, intact", "no peak in 5-40 Hz",
+                      _peak_text(peaks["intact"]), peaks["intact"] is None)  # fmt: skip
+    k = int(np.argmax(curves["ACL 5%"]))
+    ratio = float(curves["ACL 5%"][k] / curves["intact"][k] - 1.0)
+    d1 = TargetResult("D1", "nervous leg, ACL 5 % against intact", f">= {D1_SEPARATION:.0%} "
+                      "above intact at the ACL 5 % peak", f"{ratio:+.1%} at {grid[k]:g} Hz",
+                      ratio >= D1_SEPARATION, {"separation": ratio})  # fmt: skip
+    return [c2, c3, c4, d1]
+
+
+def run_check(
+    knee: KneeModel,
+    name: str,
+    grid_hz=DEFAULT_GRID_HZ,
+    max_duration_s: float = NERVOUS_LEG_MAX_DURATION_S,
+    nervous_leg: bool = True,
+) -> CheckReport:
+    """Grade ``knee`` against every target (module docstring)."""
+    targets = check_physiology(knee)
+    if not nervous_leg:
+        return CheckReport(name, tuple(targets))
+    grid = np.asarray(grid_hz, dtype=float)
+    curves, clipped = {}, {}
+    for label, deficiencies in CONDITIONS.items():
+        curves[label], clipped[label] = frequency_response(knee, deficiencies, grid,
+                                                           max_duration_s)  # fmt: skip
+    targets += grade_frequency_responses(grid, curves)
+    return CheckReport(name, tuple(targets), tuple(grid.tolist()),
+                       {k: v.tolist() for k, v in curves.items()}, clipped)  # fmt: skip
+
+
+# ------------------------------------------------------------------------------------------
+# Reports
+# ------------------------------------------------------------------------------------------
+
+
+def report_rows(report: CheckReport) -> list[tuple[str, str, str, str, str]]:
+    """``(id, test, target, value, PASS/fail)`` rows, then one row per clipped fraction."""
+    rows = [(t.target_id, t.test, t.target, t.value, "PASS" if t.passed else "fail")
+            for t in report.targets]  # fmt: skip
+    for label, fraction in report.alpha_clipped_fraction.items():
+        rows.append(("alpha", f"strain rate outside the fitted range, {label}", "< 5 %",
+                     f"{fraction:.1%} of fibre samples", "PASS" if fraction < 0.05 else "fail"))
+    return rows
+
+
+def markdown_table(report: CheckReport) -> str:
+    """The report as a Markdown table (the README's calibration table)."""
+    lines = [f"Parameter set `{report.parameter_set}`", "",
+             "| # | test | target | value | result |", "|---|---|---|---|---|"]  # fmt: skip
+    lines += ["| " + " | ".join(row) + " |" for row in report_rows(report)]
+    return "\n".join(lines) + "\n"
+
+
+def csv_table(report: CheckReport) -> str:
+    import csv
+    import io
+
+    buffer = io.StringIO()
+    writer = csv.writer(buffer)
+    writer.writerow(["target", "test", "requirement", "value", "result"])
+    writer.writerows(report_rows(report))
+    return buffer.getvalue()
