@@ -40,6 +40,9 @@ POSTERIOR_ARC_U = (0.55, 0.90)
 POSTERIOR_ARC_SAMPLES = 200
 #: Initial vertical overlap used by the first guess [m] (about the static penetration).
 INITIAL_PENETRATION_M = 5e-5
+#: Largest flexion step of the fallback continuation [rad]: 1 deg steps converge on the
+#: lenhart2015 knee over 10-90 deg, 5 deg steps did not at 70 deg.
+CONTINUATION_STEP_RAD = np.radians(1.0)
 
 
 @dataclass(frozen=True)
@@ -90,8 +93,7 @@ PIVOTS = {"femur": "hip", "tibia": "ankle"}
 
 def initial_tibia_pose(knee: KneeModel, femur_pose, flexion_rad: float) -> np.ndarray:
     """Guess: tibia rolled about the posterior condyle centre, then set onto the condyle."""
-    c, _ = fit_circle(knee.curves["femur"].local_points(np.linspace(*POSTERIOR_ARC_U,
-                                                                    POSTERIOR_ARC_SAMPLES)))
+    c = posterior_condyle_centre(knee)
     offset_local = c - rotation(-flexion_rad) @ c  # tibia origin in the femur frame
     origin = to_global(femur_pose, offset_local)
     pose = np.array([origin[0], origin[1], femur_pose[2] - flexion_rad])
@@ -117,15 +119,57 @@ def initial_tibia_pose(knee: KneeModel, femur_pose, flexion_rad: float) -> np.nd
 
 
 def solve_seated_equilibrium(
-    knee: KneeModel, strengths: np.ndarray, flexion_rad: float = np.pi / 2
+    knee: KneeModel,
+    strengths: np.ndarray,
+    flexion_rad: float = np.pi / 2,
+    guess: np.ndarray | None = None,
 ) -> SeatedEquilibrium:
-    """Solve the pinned-pinned seated equilibrium at ``flexion_rad`` knee flexion."""
+    """Solve the pinned-pinned seated equilibrium at ``flexion_rad`` knee flexion.
+
+    ``guess`` is a tibia pose to start from (its angle is replaced by the flexion's); by
+    default :func:`initial_tibia_pose`. When that default start does not converge (the
+    Levenberg-Marquardt steps can leave the region where any fibre or the contact acts, so
+    the moments stop depending on the pose), the equilibrium is reached by continuation
+    from 90 deg in steps of at most :data:`CONTINUATION_STEP_RAD`, each started from the
+    previous one rolled about the posterior condyle centre.
+    """
     femur_pose = np.array([0.0, 0.0, FEMUR_HORIZONTAL_RAD])
-    guess = initial_tibia_pose(knee, femur_pose, flexion_rad)
+    probe = StaticProbe(knee, strengths)
+    if guess is not None:
+        start = np.array([guess[0], guess[1], femur_pose[2] - flexion_rad])
+        return _solve_from(probe, femur_pose, flexion_rad, start)
+    try:
+        return _solve_from(probe, femur_pose, flexion_rad,
+                           initial_tibia_pose(knee, femur_pose, flexion_rad))  # fmt: skip
+    except SolverFailure:
+        if abs(flexion_rad - np.pi / 2) < CONTINUATION_STEP_RAD:
+            raise
+    steps = int(np.ceil(abs(flexion_rad - np.pi / 2) / CONTINUATION_STEP_RAD))
+    eq = _solve_from(probe, femur_pose, np.pi / 2, initial_tibia_pose(knee, femur_pose, np.pi / 2))
+    axis = to_global(femur_pose, posterior_condyle_centre(knee))
+    for flexion in np.linspace(np.pi / 2, flexion_rad, steps + 1)[1:]:
+        eq = _solve_from(probe, femur_pose, float(flexion),
+                         roll_tibia(eq.tibia_pose, axis, float(flexion) - eq.flexion_rad))
+    return eq
+
+
+def posterior_condyle_centre(knee: KneeModel) -> np.ndarray:
+    """Centre of the circle fitted to the femoral profile's posterior arc, femur frame [m]."""
+    u = np.linspace(*POSTERIOR_ARC_U, POSTERIOR_ARC_SAMPLES)
+    return fit_circle(knee.curves["femur"].local_points(u))[0]
+
+
+def roll_tibia(tibia_pose: np.ndarray, axis_m: np.ndarray, delta_rad: float) -> np.ndarray:
+    """Tibia pose flexed further by ``delta_rad`` about the global point ``axis_m``."""
+    xy = axis_m + rotation(-delta_rad) @ (np.asarray(tibia_pose[:2]) - axis_m)
+    return np.array([xy[0], xy[1], tibia_pose[2] - delta_rad])
+
+
+def _solve_from(probe: StaticProbe, femur_pose, flexion_rad: float, guess) -> SeatedEquilibrium:
+    """Levenberg-Marquardt solve of the two pin moments from the tibia pose ``guess``."""
+    knee = probe.knee
     theta_t = guess[2]
     scale = TRANSLATION_UNIT_M
-
-    probe = StaticProbe(knee, strengths)
 
     def residual(z):
         tibia = np.array([guess[0] + z[0] * scale, guess[1] + z[1] * scale, theta_t])
@@ -138,8 +182,8 @@ def solve_seated_equilibrium(
     s = probe.scratch
     if np.max(np.abs(moments)) > EQUILIBRIUM_MOMENT_TOL_NM:
         raise SolverFailure(
-            f"seated equilibrium not found: residual moments {moments} N m after "
-            f"{sol.nfev} evaluations ({sol.message})"
+            f"seated equilibrium not found at {np.degrees(flexion_rad):.1f} deg: residual "
+            f"moments {moments} N m after {sol.nfev} evaluations ({sol.message})"
         )
     femur_w, tibia_w = s.wrench[0], s.wrench[1]
     return SeatedEquilibrium(

@@ -7,27 +7,31 @@ reads named dimensions (``flexion``, ``step``, ``fibre``, ``component``) with co
 
 Passive flexion, group ``/passive_flexion`` (``k`` angles, ``n`` fibres)::
 
-    flexion                      (flexion,)             rad   knee flexion (coordinate)
-    fibres/length, strain, force (flexion, fibre)       m, 1, N
-    contact/force                (flexion, component)   N     on the tibia, global X, Y
-    contact/magnitude            (flexion,)             N
-    contact/point_on_tibia       (flexion, component)   m     tibial frame x, y
-    contact/area                 (flexion,)             m^2
-    tibia/origin_in_femur        (flexion, component)   m     femoral frame x, y
-    tibia/femoral_axis_on_tibia  (flexion, component)   m     posterior condyle centre
-    tibia/anterior_translation   (flexion,)             m     from the first angle
-    tibia/pose                   (flexion, pose)        m, m, rad (per-column units attr)
-    evaluations                  (flexion,)             1
+    flexion                     (flexion,)             rad   knee flexion (coordinate)
+    fibre                       (fibre,)               -     fibre names (coordinate)
+    component                   (component,)           -     "x", "y" (coordinate)
+    fibre_length, fibre_strain, fibre_force  (flexion, fibre)   m, 1, N
+    contact_force               (flexion, component)   N     on the tibia, global X, Y
+    contact_magnitude           (flexion,)             N
+    contact_point_on_tibia      (flexion, component)   m     tibial frame x, y
+    contact_area                (flexion,)             m^2
+    tibia_origin_in_femur       (flexion, component)   m     femoral frame x, y
+    femoral_axis_on_tibia       (flexion, component)   m     posterior condyle centre
+    tibia_anterior_translation  (flexion,)             m     from the first angle
+    tibia_position              (flexion, component)   m     global X, Y
+    tibia_angle                 (flexion,)             rad
+    evaluations                 (flexion,)             1
 
-Laxity, group ``/laxity`` (``k`` force steps)::
+Laxity, group ``/laxity`` (``k`` force steps; coordinates ``force``, ``fibre``,
+``component``)::
 
-    force                        (step,)                N     applied, anterior positive
-    translation                  (step,)                m     anterior tibial translation
-    fibres/length, strain, force (step, fibre)          m, 1, N
-    contact/force, point_on_tibia (step, component)     N, m
-    hold_moment                  (step,)                N m   moment of the flexion hold
-    tibia/pose                   (step, pose)
-    evaluations                  (step,)                1
+    force                       (force,)               N     applied, anterior positive
+    translation                 (force,)               m     anterior tibial translation
+    fibre_length, fibre_strain, fibre_force  (force, fibre)     m, 1, N
+    contact_force, contact_point_on_tibia    (force, component) N, m
+    hold_moment                 (force,)               N m   moment of the flexion hold
+    tibia_position              (force, component)     m
+    evaluations                 (force,)               1
 
 Plots read the file only (matplotlib, Agg backend).
 """
@@ -41,8 +45,8 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from kneesim.exercises.laxity import LaxityResult
-from kneesim.exercises.passive_flexion import PassiveFlexionResult
+from kneesim.model.knee import LIGAMENT_FIBRES
+from kneesim.output.drawer_results import FIBRE_LINESTYLES, LIGAMENT_COLOURS
 from kneesim.output.hdf5 import string_array, write_dims, write_scale
 
 PASSIVE_FLEXION_GROUP = "passive_flexion"
@@ -50,7 +54,6 @@ LAXITY_GROUP = "laxity"
 MM_PER_M = 1e3
 PLOT_DPI = 120
 COMPONENTS = ("x", "y")
-POSE_COLUMNS = ("x", "y", "theta")
 
 
 @dataclass(frozen=True)
@@ -66,35 +69,37 @@ class Field:
 
 def _fibre_fields(step: str) -> tuple[Field, ...]:
     return (
-        Field("fibres/length", "m", (step, "fibre"), "fibre length", lambda r: r.fibre_length_m),
-        Field("fibres/strain", "1", (step, "fibre"), "fibre strain (L - L0) / L0",
+        Field("fibre_length", "m", (step, "fibre"), "fibre length", lambda r: r.fibre_length_m),
+        Field("fibre_strain", "1", (step, "fibre"), "fibre strain (L - L0) / L0",
               lambda r: r.fibre_strain),
-        Field("fibres/force", "N", (step, "fibre"), "fibre tension (elastic law, alpha = 1)",
+        Field("fibre_force", "N", (step, "fibre"), "fibre tension (elastic law, alpha = 1)",
               lambda r: r.fibre_force_n),
     )  # fmt: skip
 
 
 PASSIVE_FLEXION_LAYOUT = (
     *_fibre_fields("flexion"),
-    Field("contact/force", "N", ("flexion", "component"),
+    Field("contact_force", "N", ("flexion", "component"),
           "tibio-femoral contact force on the tibia, global X, Y", lambda r: r.contact_force_n),
-    Field("contact/magnitude", "N", ("flexion",), "tibio-femoral contact force magnitude",
+    Field("contact_magnitude", "N", ("flexion",), "tibio-femoral contact force magnitude",
           lambda r: r.contact_magnitude_n),
-    Field("contact/point_on_tibia", "m", ("flexion", "component"),
+    Field("contact_point_on_tibia", "m", ("flexion", "component"),
           "contact point (force-weighted overlap centroid) in the tibial frame",
           lambda r: r.contact_point_on_tibia_m),
-    Field("contact/area", "m^2", ("flexion",), "overlap area", lambda r: r.contact_area_m2),
-    Field("tibia/origin_in_femur", "m", ("flexion", "component"),
+    Field("contact_area", "m^2", ("flexion",), "overlap area", lambda r: r.contact_area_m2),
+    Field("tibia_origin_in_femur", "m", ("flexion", "component"),
           "tibial anatomical origin in the femoral frame", lambda r: r.tibia_origin_in_femur_m),
-    Field("tibia/femoral_axis_on_tibia", "m", ("flexion", "component"),
+    Field("femoral_axis_on_tibia", "m", ("flexion", "component"),
           "femoral flexion axis (posterior condyle centre) in the tibial frame",
           lambda r: r.femoral_axis_on_tibia_m),
-    Field("tibia/anterior_translation", "m", ("flexion",),
+    Field("tibia_anterior_translation", "m", ("flexion",),
           "anterior tibial translation from the first angle, along the tibial axis",
           lambda r: r.tibia_anterior_m),
-    Field("tibia/pose", "m, m, rad", ("flexion", "pose"),
-          "tibial anatomical-frame pose X, Y, theta (femur fixed at the origin)",
-          lambda r: r.tibia_pose),
+    Field("tibia_position", "m", ("flexion", "component"),
+          "tibial anatomical origin, global X, Y (femur fixed at the origin)",
+          lambda r: r.tibia_pose[:, :2]),
+    Field("tibia_angle", "rad", ("flexion",), "tibial anatomical-frame angle (= -flexion)",
+          lambda r: r.tibia_pose[:, 2]),
     Field("evaluations", "1", ("flexion",), "equilibrium residual evaluations",
           lambda r: r.evaluations),
 )  # fmt: skip
@@ -103,14 +108,14 @@ LAXITY_LAYOUT = (
     Field("translation", "m", ("step",), "anterior tibial translation from the unloaded pose, "
           "along the tibial axis at the femoral flexion axis", lambda r: r.translation_m),
     *_fibre_fields("step"),
-    Field("contact/force", "N", ("step", "component"),
+    Field("contact_force", "N", ("step", "component"),
           "tibio-femoral contact force on the tibia, global X, Y", lambda r: r.contact_force_n),
-    Field("contact/point_on_tibia", "m", ("step", "component"),
+    Field("contact_point_on_tibia", "m", ("step", "component"),
           "contact point in the tibial frame", lambda r: r.contact_point_on_tibia_m),
     Field("hold_moment", "N m", ("step",), "moment the flexion hold applies to the tibia, "
           "about its origin", lambda r: r.hold_moment_nm),
-    Field("tibia/pose", "m, m, rad", ("step", "pose"), "tibial anatomical-frame pose",
-          lambda r: r.tibia_pose),
+    Field("tibia_position", "m", ("step", "component"), "tibial anatomical origin, global "
+          "X, Y", lambda r: r.tibia_pose[:, :2]),
     Field("evaluations", "1", ("step",), "equilibrium residual evaluations",
           lambda r: r.evaluations),
 )  # fmt: skip
@@ -134,12 +139,11 @@ def _coordinates(step: str, values, units: str, text: str, fibres) -> dict:
         step: (values, units, text),
         "fibre": (string_array(fibres), "1", "fibre name (Table 4 order)"),
         "component": (string_array(COMPONENTS), "1", "vector component"),
-        "pose": (string_array(POSE_COLUMNS), "1", "pose column (m, m, rad)"),
     }
 
 
-def write_passive_flexion(group: h5py.Group, result: PassiveFlexionResult) -> None:
-    """Write a passive-flexion result (layout in the module docstring)."""
+def write_passive_flexion(group: h5py.Group, result) -> None:
+    """Write a passive-flexion result (``PassiveFlexionResult``; module docstring)."""
     group.attrs.update({
         "exercise": "passive_flexion", "compressive_load_n": result.compressive_load_n,
         "gravity": result.gravity, "ligament_law": "elastic, thesis Eqs. 35-37 (alpha = 1)",
@@ -151,8 +155,8 @@ def write_passive_flexion(group: h5py.Group, result: PassiveFlexionResult) -> No
     write_layout(group, result, PASSIVE_FLEXION_LAYOUT, coords)
 
 
-def write_laxity(group: h5py.Group, result: LaxityResult) -> None:
-    """Write a laxity result (layout in the module docstring)."""
+def write_laxity(group: h5py.Group, result) -> None:
+    """Write a laxity result (``LaxityResult``; layout in the module docstring)."""
     group.attrs.update({
         "exercise": "laxity", "flexion_rad": result.flexion_rad,
         "compressive_load_n": result.compressive_load_n, "gravity": result.gravity,
@@ -187,6 +191,15 @@ def _figure(rows: int, sharex: bool):
     return plt, fig, np.atleast_1d(axes)
 
 
+def _fibre_style(name: str) -> dict:
+    """One colour per ligament, one line style per fibre within it (as the drawer plots)."""
+    for ligament, fibres in LIGAMENT_FIBRES.items():
+        if name in fibres:
+            return {"color": LIGAMENT_COLOURS[ligament],
+                    "linestyle": FIBRE_LINESTYLES[fibres.index(name)]}  # fmt: skip
+    return {}
+
+
 def _fibre_names(group: h5py.Group) -> list[str]:
     return [n.decode() if isinstance(n, bytes) else str(n) for n in group["fibre"][:]]
 
@@ -197,17 +210,17 @@ def plot_passive_flexion(group: h5py.Group, base: Path, title: str) -> list[Path
     flexion = np.degrees(group["flexion"][:])
     names = _fibre_names(group)
     for j, name in enumerate(names):
-        axes[0].plot(flexion, group["fibres/strain"][:, j], label=name)
-        axes[1].plot(flexion, group["fibres/force"][:, j], label=name)
+        axes[0].plot(flexion, group["fibre_strain"][:, j], label=name, **_fibre_style(name))
+        axes[1].plot(flexion, group["fibre_force"][:, j], label=name, **_fibre_style(name))
     axes[0].set_ylabel("fibre strain [-]")
     axes[0].axhline(0.0, color="k", lw=0.5)
     axes[1].set_ylabel("fibre force [N]")
     axes[0].legend(ncol=5, fontsize=7)
-    axes[2].plot(flexion, group["contact/magnitude"][:], "k")
+    axes[2].plot(flexion, group["contact_magnitude"][:], "k")
     axes[2].set_ylabel("TF contact force [N]")
-    axes[3].plot(flexion, group["contact/point_on_tibia"][:, 0] * MM_PER_M,
+    axes[3].plot(flexion, group["contact_point_on_tibia"][:, 0] * MM_PER_M,
                  label="contact point on the tibia (x)")
-    axes[3].plot(flexion, group["tibia/anterior_translation"][:] * MM_PER_M,
+    axes[3].plot(flexion, group["tibia_anterior_translation"][:] * MM_PER_M,
                  label="anterior tibial translation")  # fmt: skip
     axes[3].set_ylabel("[mm]")
     axes[3].legend(fontsize=8)
@@ -231,8 +244,8 @@ def plot_laxity(group: h5py.Group, base: Path, title: str) -> list[Path]:
     axes[0].set_ylabel("anterior force [N]")
     names = _fibre_names(group)
     for j, name in enumerate(names):
-        if np.max(group["fibres/force"][:, j]) > 0.0:
-            axes[1].plot(force, group["fibres/force"][:, j], label=name)
+        if np.max(group["fibre_force"][:, j]) > 0.0:
+            axes[1].plot(force, group["fibre_force"][:, j], label=name, **_fibre_style(name))
     axes[1].set_xlabel("anterior force on the tibia [N]")
     axes[1].set_ylabel("fibre force [N]")
     axes[1].legend(fontsize=8)

@@ -20,9 +20,9 @@ gravity_m_per_s2: 9.80665   # standard gravity (ISO 80000-3)
 body:
   # The subject the segments are scaled from. Height: 1.75 m (ESTIMATE, a typical adult
   # height). Mass: CALIBRATED so that the static ankle reaction of the seated equilibrium is
-  # 78.5 N (target C1, Granados 2015 section 5.4); see README "Calibration".
+  # 78.5 N (target C1, Granados 2015 section 5.4); see docs/calibration.md.
   height_m: 1.75
-  mass_kg: 60.3
+  mass_kg: 75.5
 
 segments:
   # Winter, Biomechanics and Motor Control of Human Movement (4th ed., 2009), Table 4.1
@@ -61,15 +61,21 @@ ligaments:
   # eps_l = 0.03 (transition strain 0.06, Blankevoort and Huiskes 1991, as in OpenSim
   # Blankevoort1991Ligament and lenhart2015).
   transition_strain_eps0: 0.03
+  # CALIBRATED reference strains, each within +-0.03 of the mapped value (the calibration
+  # allowance), against the physiological targets (docs/calibration.md): ACLant -0.1117 ->
+  # -0.0817 (P2 near-isometry, P3 rollback), ACLpos -0.0300 -> -0.0600 (P2: slack in
+  # flexion), PCLant -0.0200 -> -0.0500 and PCLpos -0.0940 -> -0.0640 (P2: PCLpos the
+  # tighter in extension), MCLoblq 0.0298 -> -0.0002 (P1, P2 force cap, P4b). Every other
+  # value of a row is the mapping's.
   fibres:
-    ACLant:   {femur_m: [-0.02113, 0.02872], tibia_m: [-0.00538, 0.00538], stiffness_n: 4920, reference_strain: -0.1117, bundle: ACLam}
-    ACLpos:   {femur_m: [-0.02340, 0.02419], tibia_m: [-0.00888, 0.00512], stiffness_n: 4920, reference_strain: -0.0300, bundle: ACLpl}
-    PCLant:   {femur_m: [-0.01658, 0.02326], tibia_m: [-0.03337, -0.00265], stiffness_n: 4500, reference_strain: -0.0200, bundle: PCLal}
-    PCLpos:   {femur_m: [-0.01712, 0.01939], tibia_m: [-0.03616, -0.00542], stiffness_n: 1500, reference_strain: -0.0940, bundle: PCLpm}
+    ACLant:   {femur_m: [-0.02113, 0.02872], tibia_m: [-0.00538, 0.00538], stiffness_n: 4920, reference_strain: -0.0817, bundle: ACLam}
+    ACLpos:   {femur_m: [-0.02340, 0.02419], tibia_m: [-0.00888, 0.00512], stiffness_n: 4920, reference_strain: -0.0600, bundle: ACLpl}
+    PCLant:   {femur_m: [-0.01658, 0.02326], tibia_m: [-0.03337, -0.00265], stiffness_n: 4500, reference_strain: -0.0500, bundle: PCLal}
+    PCLpos:   {femur_m: [-0.01712, 0.01939], tibia_m: [-0.03616, -0.00542], stiffness_n: 1500, reference_strain: -0.0640, bundle: PCLpm}
     LCL:      {femur_m: [-0.02230, 0.03118], tibia_m: [-0.03402, -0.02420], stiffness_n: 2400, reference_strain: 0.0600, bundle: LCL}
     MCLant:   {femur_m: [-0.01897, 0.03871], tibia_m: [-0.01105, -0.03839], stiffness_n: 3000, reference_strain: 0.0388, bundle: MCLs}
     MCLdeep:  {femur_m: [-0.02013, 0.02825], tibia_m: [-0.01858, -0.00580], stiffness_n: 2500, reference_strain: 0.0160, bundle: MCLd}
-    MCLoblq:  {femur_m: [-0.02748, 0.01828], tibia_m: [-0.03623, -0.00956], stiffness_n: 2500, reference_strain: 0.0298, bundle: MCLp}
+    MCLoblq:  {femur_m: [-0.02748, 0.01828], tibia_m: [-0.03623, -0.00956], stiffness_n: 2500, reference_strain: -0.0002, bundle: MCLp}
     PSCAPmed: {femur_m: [-0.03076, 0.04341], tibia_m: [-0.03988, -0.00728], stiffness_n: 2000, reference_strain: -0.0233, bundle: pCAP}
     PSCAPlat: {femur_m: [-0.03095, 0.04309], tibia_m: [-0.03900, -0.00856], stiffness_n: 2000, reference_strain: -0.0265, bundle: pCAP}
 
