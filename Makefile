@@ -36,10 +36,14 @@ lint: $(TEST_STAMP)
 bench: $(TEST_STAMP)
 	$(BIN)/python benchmarks/run_benchmarks.py
 
-# Re-derive the default viscoelastic coefficients C0..C3 from the shipped multi-rate curves.
+# Re-derive the viscoelastic coefficients C0..C3 from the shipped multi-rate curves:
+# acl_rate_curves.csv (loading, 0.01-0.5 1/s) for granados2015_table5, and
+# acl_rate_curves_wide.csv (load-unload cycles, -1.5..1.5 1/s) for lenhart2015.
 viscoelastic-coefficients: $(STAMP)
 	$(BIN)/python -m kneesim.parameters.generate_rate_curves kneesim/parameters/data/acl_rate_curves.csv
 	$(BIN)/kneesim fit-viscoelastic kneesim/parameters/data/acl_rate_curves.csv
+	$(BIN)/python -m kneesim.parameters.generate_rate_curves kneesim/parameters/data/acl_rate_curves_wide.csv --rate-max 1.5 --unloading
+	$(BIN)/kneesim fit-viscoelastic kneesim/parameters/data/acl_rate_curves_wide.csv
 
 clean:
 	rm -rf $(VENV) build *.egg-info .pytest_cache .hypothesis

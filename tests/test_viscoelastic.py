@@ -206,7 +206,7 @@ def test_reader_skips_comments_and_groups_rates(tmp_path: Path) -> None:
         (HEADER + "0.01,0,0\n0.01,0.1,1\n", "strain_rate_per_s"),
         (HEADER + "0.01,0,0\n0.01,-0.1,1\n0.5,0,0\n0.5,0.1,1\n", "line 3, column strain"),
         (HEADER + "0.01,0,0\n0.01,0.1,1\n0.01,0.05,2\n0.5,0,0\n0.5,0.1,1\n", "line 4"),
-        (HEADER + "-0.01,0,0\n", "line 2, column strain_rate_per_s"),
+        (HEADER + "0,0,0\n", "line 2, column strain_rate_per_s"),
         (HEADER + "0.01,0,0\n0.01,0.1\n", "line 3"),
         (HEADER + "0.01,0,0\n0.01,0.1,1\n0.5,0,0\n", "line 4"),
         ("# only comments\n\n", None),
@@ -218,7 +218,7 @@ def test_reader_skips_comments_and_groups_rates(tmp_path: Path) -> None:
         "one-rate",
         "negative-strain",
         "non-monotone",
-        "negative-rate",
+        "zero-rate",
         "short-line",
         "single-point-curve",
         "empty",
@@ -352,3 +352,109 @@ def test_shipped_csv_is_reproducible_and_fits(tmp_path: Path) -> None:
     for rate in np.geomspace(0.01, 5.0, 12):
         model = curve_factor(eps, reference, eps, gen.constant_rate_stress_pa(rate, eps))
         assert law.factor(rate) == pytest.approx(model, rel=0.10)
+
+
+def test_reader_takes_unloading_branches_and_the_slowest_loading_reference(
+    tmp_path: Path,
+) -> None:
+    path = tmp_path / "cycle.csv"
+    rows = [(-0.5, 0.8), (0.01, 1.0), (0.5, 1.4)]
+    path.write_text(
+        HEADER
+        + "".join(
+            f"{r},{e:g},{a * b:.9g}\n" for r, a in rows for e, b in zip(STRAINS, BASE, strict=True)
+        ),
+        encoding="utf-8",
+    )
+    fit = fit_viscoelastic_csv(path)
+    assert fit.reference_rate_per_s == 0.01
+    assert fit.alphas == pytest.approx((0.8, 1.0, 1.4), rel=1e-8)
+    assert (fit.rate_min_per_s, fit.rate_max_per_s) == (-0.5, 0.5)
+
+
+def test_cycle_branches_hysteresis_and_no_compression() -> None:
+    eps = gen.default_strains()
+    for rate in (0.01, 0.3, 1.5):
+        loading, unloading = gen.cycle_stress_pa(rate, eps)
+        np.testing.assert_allclose(loading, gen.constant_rate_stress_pa(rate, eps), rtol=1e-9)
+        assert unloading[-1] == pytest.approx(loading[-1], rel=1e-9)  # the turning point
+        assert np.all(unloading[1:-1] < loading[1:-1])  # the cycle dissipates energy
+        assert np.all(unloading >= 0.0)  # a slack fibre carries no compression
+    with pytest.raises(ValueError, match="evenly spaced"):
+        gen.cycle_stress_pa(0.1, np.array([0.0, 0.01, 0.03]))
+
+
+WIDE_CSV = "acl_rate_curves_wide.csv"
+
+
+def test_shipped_wide_csv_is_reproducible(tmp_path: Path) -> None:
+    shipped = data_path(WIDE_CSV)
+    fresh = tmp_path / "fresh_wide.csv"
+    assert gen.main([str(fresh), "--rate-max", str(gen.WIDE_RATE_MAX_PER_S), "--unloading"]) == 0
+    a_curves, b_curves = read_rate_curves_csv(shipped), read_rate_curves_csv(fresh)
+    assert len(a_curves) == 2 * gen.DEFAULT_N_RATES
+    for a, b in zip(a_curves, b_curves, strict=True):
+        assert a.strain_rate_per_s == b.strain_rate_per_s
+        np.testing.assert_allclose(a.values, b.values, rtol=1e-5)
+
+
+def test_lenhart2015_law_is_the_fit_of_the_wide_curves() -> None:
+    from kneesim.parameters import load_parameter_set, parameter_set_path
+
+    params, _, _ = load_parameter_set(parameter_set_path("lenhart2015"))
+    fit = fit_viscoelastic_csv(data_path(WIDE_CSV))
+    ve = params.viscoelastic
+    np.testing.assert_allclose(ve.coefficients, fit.coefficients, rtol=1e-12)
+    assert ve.strain_rate_min_per_s == pytest.approx(fit.rate_min_per_s)
+    assert ve.strain_rate_max_per_s == pytest.approx(fit.rate_max_per_s)
+    assert fit.rate_max_per_s == pytest.approx(gen.WIDE_RATE_MAX_PER_S)
+    assert fit.rate_min_per_s == pytest.approx(-gen.WIDE_RATE_MAX_PER_S)
+
+
+def test_wide_law_is_positive_and_bounded_by_the_instantaneous_response() -> None:
+    """On its whole range the factor lies between zero and the Eq. 40 factor of the
+    instantaneous (infinitely fast) response against the reference: no fibre is switched
+    off, pushes, or gets much stiffer than the tissue can be. The least-squares cubic
+    overshoots the ceiling by 0.05 % at the range end (1.6602 against 1.6594); 1 % is
+    allowed."""
+    ceiling_rtol = 0.01
+    law = fit_viscoelastic_csv(data_path(WIDE_CSV)).law()
+    alpha_min, _ = law.minimum()
+    eps = gen.default_strains()
+    reference = gen.constant_rate_stress_pa(gen.DEFAULT_RATE_MIN_PER_S, eps)
+    ceiling = curve_factor(eps, reference, eps, gen.instantaneous_stress_pa(eps))
+    rates = np.linspace(law.rate_min_per_s, law.rate_max_per_s, 601)
+    alpha = law.factor(rates)
+    assert alpha_min > 0.0
+    assert np.all(alpha > 0.0) and np.all(alpha <= ceiling * (1.0 + ceiling_rtol))
+
+
+def test_short_nervous_leg_on_lenhart2015_stays_in_the_fitted_range() -> None:
+    """10 Hz, intact, viscoelastic, Table 6 amplitude, 6 periods (2 of them the ramp):
+    under 1 % of the fibre samples leave the fitted range (51.5 % with the loading-only
+    0.01-0.5 1/s law; 0.0 % in a 2 s run with this one, docs/strain-rate.md)."""
+    from kneesim.exercises.nervous_leg import (
+        NervousLegSettings,
+        nervous_leg_model,
+        run_nervous_leg,
+        table6_amplitude_m,
+    )
+    from kneesim.exercises.seated import solve_seated_equilibrium
+    from kneesim.model.integrate import SolverOptions
+    from kneesim.model.kernel import FIB_CLIPPED
+    from kneesim.model.knee import build_knee_model, resolve_strengths
+    from kneesim.parameters import load_parameter_set, parameter_set_path
+
+    max_clipped_fraction, frequency_hz, duration_s = 0.01, 10.0, 0.65
+    params, profiles, _ = load_parameter_set(parameter_set_path("lenhart2015"))
+    knee = build_knee_model(params, profiles)
+    strengths = resolve_strengths({})
+    eq = solve_seated_equilibrium(knee, strengths)
+    st = NervousLegSettings(
+        frequency_hz, table6_amplitude_m(frequency_hz), max_duration_s=duration_s
+    )
+    options = SolverOptions(rtol=1e-3, atol=1e-6, method="rosenbrock23")
+    r = run_nervous_leg(nervous_leg_model(knee, strengths, True, eq, st), eq, st, options)
+    assert r.status == "ok"
+    assert r.time_s[-1] == pytest.approx(6 / frequency_hz)  # whole periods only
+    assert float(np.mean(r.fibre[:, :, FIB_CLIPPED])) < max_clipped_fraction

@@ -28,9 +28,11 @@ point::
     ...
     0.5,0.0025,3.1e4
 
-``strain_rate_per_s`` [1/s] > 0 labels the curve; ``strain`` [-] >= 0 must increase
-strictly within a curve (in file order); ``force_or_stress`` is in any unit, the same for
-every curve (only ratios matter). At least two distinct rates and two points per rate.
+``strain_rate_per_s`` [1/s] labels the curve: a positive rate a loading curve, a negative
+rate an unloading branch (the fibre shortening at that rate), never zero; ``strain`` [-]
+>= 0 must increase strictly within a curve (in file order; unloading branches too);
+``force_or_stress`` is in any unit, the same for every curve (only ratios matter). At least
+two distinct rates and two points per rate.
 
 References
 ----------
@@ -377,9 +379,16 @@ class ViscoelasticFit:
 
 
 def _pick_reference(rates: Sequence[float], reference_rate: float | None) -> int:
-    """Index of the reference curve: the lowest rate, or the one matching ``reference_rate``."""
+    """Index of the reference curve: the slowest loading (positive) rate, or the one
+    matching ``reference_rate``."""
     if reference_rate is None:
-        return int(np.argmin(rates))
+        loading = [i for i, rate in enumerate(rates) if rate > 0.0]
+        if not loading:
+            raise ValueError(
+                "no loading curve (positive strain rate) to serve as the reference; "
+                "Eq. 40 compares every curve with the slowest loading curve"
+            )
+        return min(loading, key=lambda i: rates[i])
     for i, rate in enumerate(rates):
         if math.isclose(rate, reference_rate, rel_tol=RATE_MATCH_RTOL, abs_tol=0.0):
             return i
@@ -399,7 +408,7 @@ def fit_viscoelastic(
     curves : sequence of RateCurve
         At least two curves with distinct rates [1/s].
     reference_rate : float, optional
-        Rate of the reference curve ``f1`` [1/s]; default the lowest rate.
+        Rate of the reference curve ``f1`` [1/s]; default the slowest loading (positive) rate.
     source : str
         Provenance written into the result and the resulting law.
 
@@ -538,10 +547,10 @@ def read_rate_curves_csv(path: str | Path) -> tuple[RateCurve, ...]:
         rate = _parse_float(fields[index[RATE_COLUMN]], source, number, RATE_COLUMN)
         strain = _parse_float(fields[index[STRAIN_COLUMN]], source, number, STRAIN_COLUMN)
         value = _parse_float(fields[index[VALUE_COLUMN]], source, number, VALUE_COLUMN)
-        if rate <= 0.0:
+        if rate == 0.0:
             raise KneesimUserError(
-                f"strain rate {rate:g} 1/s is not positive; list loading curves at "
-                "positive strain rates (unloading is handled by clipping to the lowest rate)",
+                "strain rate 0 1/s labels neither a loading curve (rate > 0) nor an "
+                "unloading branch (rate < 0); give the rate of the test",
                 source=source,
                 key=f"line {number}, column {RATE_COLUMN}",
             )
@@ -596,7 +605,7 @@ def fit_viscoelastic_csv(path: str | Path, reference_rate: float | None = None) 
     path : str or Path
         Long-format CSV (see the module docstring).
     reference_rate : float, optional
-        Rate [1/s] of the reference curve; default the lowest rate in the file.
+        Rate [1/s] of the reference curve; default the slowest loading (positive) rate in the file.
 
     Returns
     -------
@@ -615,7 +624,7 @@ def fit_viscoelastic_csv(path: str | Path, reference_rate: float | None = None) 
         _pick_reference(rates, reference_rate)
     except ValueError as exc:
         raise KneesimUserError(
-            f"{exc}; pass one of the listed rates or omit it to use the lowest",
+            f"{exc}; pass one of the listed rates or omit it to use the slowest loading rate",
             source=str(path),
             key="reference_rate",
         ) from None

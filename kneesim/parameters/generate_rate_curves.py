@@ -2,7 +2,8 @@
 
 Run ``python -m kneesim.parameters.generate_rate_curves OUT.csv`` to write the long-format
 CSV read by :func:`kneesim.analysis.viscoelastic_fit.read_rate_curves_csv`; the shipped
-``kneesim/parameters/data/acl_rate_curves.csv`` was made with the defaults.
+``kneesim/parameters/data/acl_rate_curves.csv`` was made with the defaults, and
+``acl_rate_curves_wide.csv`` with ``--rate-max 1.5 --unloading`` (see below).
 
 Which model, and why
 --------------------
@@ -66,6 +67,25 @@ Six rates log-spaced over 0.01-0.5 1/s, strains 0-0.10. Justification:
   errs by ~60 % between points. On 0.01-0.5 1/s it stays within ~8 % of the model over the
   0.01-5 1/s the knee fibres see in a 5-40 Hz vibration test (clipped above 0.5 1/s).
 
+Load-unload cycles (``--unloading``; ``acl_rate_curves_wide.csv`` of the lenhart2015 set)
+------------------------------------------------------------------------------------------
+Measured on the lenhart2015 knee (``benchmarks/strain_rates.py``, docs/strain-rate.md), the
+fibres of the 5-40 Hz nervous-leg test shorten on about half of the samples and reach |r|
+up to 1.4 1/s (99th percentile, ACL 5 %); with the loading-only range 0.01-0.5 1/s the
+factor was held at a range end on 44-52 % of the samples, mostly at ``alpha(0.01)`` while
+the fibre unloads. A vibrating fibre loads and unloads at every rate, so the wide curves
+come from the constant-rate load-unload cycle (0 -> 0.10 -> 0, triangular, the cyclic
+protocol of ligament tests): for each rate ``r`` the loading branch is labelled ``+r`` and
+the unloading branch ``-r``; Eq. 40 compares both with the 0.01 1/s loading curve. In this
+model the unloading branch lies below the loading branch at the same |r| (hysteresis: the
+cycle dissipates energy) but above the slow reference at fast rates (the tissue stiffens
+in both directions); the unloading stress is held at zero where the 1-D QLV would turn
+compressive (a slack fibre carries no force, thesis Eqs. 35-37). Six rates log-spaced over
+0.01-``WIDE_RATE_MAX_PER_S`` per branch, as for the loading curves. The honest limit: the
+model's factor depends on log|r| and jumps at r = 0 (0.70 just below, 1.00 just above),
+which no cubic in the signed rate follows; the least-squares cubic errs by up to about 0.2
+(RMS 0.21) and is smoothest where most samples are not (small |r|).
+
 References
 ----------
 Ansys, Inc. (2024). Mechanical APDL Technology Showcase: Example Problems, release
@@ -120,6 +140,11 @@ DEFAULT_RATE_MIN_PER_S = 0.01
 
 DEFAULT_RATE_MAX_PER_S = SOURCE_DEMO_RATE_PER_S
 """Fastest strain rate [1/s]; see module docstring."""
+
+WIDE_RATE_MAX_PER_S = 1.5
+"""Fastest rate of the load-unload curves of the lenhart2015 set [1/s]: above the 99th
+percentile of |fibre strain rate| (1.42 1/s, ACL 5 %) of the 5-40 Hz nervous-leg test on
+that knee (docs/strain-rate.md)."""
 
 DEFAULT_N_RATES = 6
 """Number of log-spaced strain rates [-]."""
@@ -235,6 +260,76 @@ def constant_rate_stress_pa(
     return total[::substeps]
 
 
+def _qlv_stress_uniform_steps(p0: NDArray[np.float64], dt_s: float) -> NDArray[np.float64]:
+    """QLV stress for ``P0`` samples a constant time step ``dt_s`` [s] apart, from rest [Pa].
+
+    The exact recurrence of the module docstring (Taylor, Pister and Goudreau 1970) with
+    ``P0`` piecewise linear in time: ``h_n = exp(-dt/tau) h_(n-1) + alpha tau/dt
+    (1 - exp(-dt/tau)) (P0_n - P0_(n-1))``, ``P = g_inf P0 + sum h``.
+    """
+    dp0 = np.diff(p0)
+    total = LONG_TERM_FRACTION * p0
+    for alpha, tau in zip(PRONY_RELATIVE_MODULI, PRONY_RELAXATION_TIMES_S, strict=True):
+        decay = np.exp(-dt_s / tau)
+        gain = alpha * tau / dt_s * (-np.expm1(-dt_s / tau))
+        total[1:] += lfilter([gain], [1.0, -decay], dp0)
+    return total
+
+
+def cycle_stress_pa(
+    strain_rate_per_s: float,
+    strains: ArrayLike,
+    substeps: int = SUBSTEPS_PER_INTERVAL,
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Loading and unloading branch of one triangular strain cycle at a constant rate [Pa].
+
+    The strain rises from 0 to ``strains[-1]`` at ``+strain_rate_per_s`` and returns to 0
+    at ``-strain_rate_per_s`` (the constant-rate load-unload cycle of ligament testing);
+    both branches are returned at the output strains, in increasing strain. The unloading
+    branch is held at zero where the QLV stress would turn compressive: a fibre carries no
+    compression (the fibre law of Granados 2015, Eqs. 35-37, is zero below slack length).
+
+    Parameters
+    ----------
+    strain_rate_per_s : float
+        Magnitude of the strain rate on both branches [1/s], > 0.
+    strains : array_like
+        Output strains [-], from 0, strictly increasing and evenly spaced.
+    substeps : int
+        Integration sub-steps per output interval.
+
+    Returns
+    -------
+    (ndarray, ndarray)
+        ``(loading, unloading)`` nominal stress at the output strains [Pa]; ``loading``
+        equals :func:`constant_rate_stress_pa`.
+
+    Raises
+    ------
+    ValueError
+        Non-positive rate, strains not from 0, not increasing or not evenly spaced,
+        substeps < 1.
+    """
+    eps = np.asarray(strains, dtype=float)
+    if not strain_rate_per_s > 0.0:
+        raise ValueError(f"strain rate must be positive, got {strain_rate_per_s}")
+    if eps.ndim != 1 or eps.size < 2 or eps[0] != 0.0 or np.any(np.diff(eps) <= 0.0):
+        raise ValueError("strains must be 1-D, start at 0 and increase strictly")
+    step = np.diff(eps)
+    if not np.allclose(step, step[0], rtol=1e-9, atol=0.0):
+        raise ValueError("a load-unload cycle needs evenly spaced output strains")
+    if substeps < 1:
+        raise ValueError("substeps must be >= 1")
+    fine_up = np.linspace(0.0, eps[-1], substeps * (eps.size - 1) + 1)
+    path = np.concatenate([fine_up, fine_up[-2::-1]])
+    dt_s = (fine_up[1] - fine_up[0]) / strain_rate_per_s
+    stress = _qlv_stress_uniform_steps(instantaneous_stress_pa(path), dt_s)
+    n_up = fine_up.size
+    loading = stress[:n_up][::substeps]
+    unloading = np.maximum(stress[n_up - 1 :][::-1][::substeps], 0.0)
+    return loading, unloading
+
+
 def default_rates() -> NDArray[np.float64]:
     """The default log-spaced strain rates [1/s]."""
     return np.geomspace(DEFAULT_RATE_MIN_PER_S, DEFAULT_RATE_MAX_PER_S, DEFAULT_N_RATES)
@@ -246,12 +341,26 @@ def default_strains() -> NDArray[np.float64]:
 
 
 def generate_curves(
-    rates_per_s: Sequence[float] | None = None, strains: ArrayLike | None = None
+    rates_per_s: Sequence[float] | None = None,
+    strains: ArrayLike | None = None,
+    unloading: bool = False,
 ) -> list[tuple[float, NDArray[np.float64], NDArray[np.float64]]]:
-    """Curves ``(rate [1/s], strain [-], nominal stress [Pa])`` at each rate, ascending."""
+    """Curves ``(rate [1/s], strain [-], nominal stress [Pa])``, ascending in rate.
+
+    Without ``unloading``: one ramp from zero strain per (positive) rate. With it: for each
+    rate ``r`` the loading branch (labelled ``+r``) and the unloading branch (labelled
+    ``-r``) of the load-unload cycle of :func:`cycle_stress_pa`, both listed by increasing
+    strain.
+    """
     rates = default_rates() if rates_per_s is None else np.sort(np.asarray(rates_per_s, float))
     eps = default_strains() if strains is None else np.asarray(strains, dtype=float)
-    return [(float(r), eps, constant_rate_stress_pa(float(r), eps)) for r in rates]
+    if not unloading:
+        return [(float(r), eps, constant_rate_stress_pa(float(r), eps)) for r in rates]
+    curves = []
+    for r in rates:
+        loading, unloaded = cycle_stress_pa(float(r), eps)
+        curves += [(float(r), eps, loading), (-float(r), eps, unloaded)]
+    return sorted(curves, key=lambda curve: curve[0])
 
 
 def _header_lines(rates: Sequence[float]) -> list[str]:
@@ -268,7 +377,15 @@ def _header_lines(rates: Sequence[float]) -> list[str]:
         f"{list(PRONY_RELAXATION_TIMES_S)} s, g_inf = {LONG_TERM_FRACTION:g}",
         "# uniaxial, incompressible, fibres along the load; strain = engineering strain",
         "# strain rates [1/s]: " + ", ".join(f"{r:.6g}" for r in rates),
-    ]
+    ] + (
+        [
+            "# a negative rate -r labels the unloading branch of the load-unload cycle at r",
+            "#   (0 -> strain max -> 0, triangular), listed by increasing strain and held at",
+            "#   zero stress where the QLV stress turns compressive (a slack fibre)",
+        ]
+        if any(r < 0.0 for r in rates)
+        else []
+    )
 
 
 def write_curves_csv(
@@ -295,6 +412,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--n-rates", type=int, default=DEFAULT_N_RATES)
     parser.add_argument("--strain-max", type=float, default=DEFAULT_STRAIN_MAX)
     parser.add_argument("--n-strains", type=int, default=DEFAULT_N_STRAINS)
+    parser.add_argument(
+        "--unloading",
+        action="store_true",
+        help="also write the unloading branch of a load-unload cycle at each rate, "
+        "labelled with the negative rate",
+    )
     args = parser.parse_args(argv)
     if not 0.0 < args.rate_min < args.rate_max or args.n_rates < 2:
         parser.error("need 0 < --rate-min < --rate-max and --n-rates >= 2")
@@ -302,8 +425,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error("need --strain-max > 0 and --n-strains >= 2")
     rates = np.geomspace(args.rate_min, args.rate_max, args.n_rates)
     strains = np.linspace(0.0, args.strain_max, args.n_strains)
-    out = write_curves_csv(args.out, generate_curves(rates, strains))
-    print(f"wrote {len(rates)} curves x {len(strains)} strains to {out}")
+    curves = generate_curves(rates, strains, unloading=args.unloading)
+    out = write_curves_csv(args.out, curves)
+    print(f"wrote {len(curves)} curves x {len(strains)} strains to {out}")
     return 0
 
 

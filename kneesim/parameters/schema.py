@@ -48,7 +48,10 @@ class ViscoelasticSpec(_Strict):
     coefficients: tuple[float, float, float, float] = Field(
         description="C0 [-], C1 [s], C2 [s^2], C3 [s^3] of alpha(r), thesis Eq. 41"
     )
-    strain_rate_min_per_s: float = Field(ge=0, description="lower end of the fitted range [1/s]")
+    strain_rate_min_per_s: float = Field(
+        description="lower end of the fitted range [1/s]; negative when the fit includes "
+        "unloading branches (a shortening fibre), otherwise >= 0"
+    )
     strain_rate_max_per_s: float = Field(gt=0, description="upper end of the fitted range [1/s]")
     source: str
 
