@@ -83,8 +83,9 @@ in both directions); the unloading stress is held at zero where the 1-D QLV woul
 compressive (a slack fibre carries no force, thesis Eqs. 35-37). Six rates log-spaced over
 0.01-``WIDE_RATE_MAX_PER_S`` per branch, as for the loading curves. The honest limit: the
 model's factor depends on log|r| and jumps at r = 0 (0.70 just below, 1.00 just above),
-which no cubic in the signed rate follows; the least-squares cubic errs by up to about 0.2
-(RMS 0.21) and is smoothest where most samples are not (small |r|).
+which no cubic in the signed rate follows: the least-squares cubic has a residual RMS of
+0.21 and errs by up to 0.45 at -0.01 1/s and 0.34 at -0.55 1/s, though it keeps loading
+above unloading at every |r| (docs/strain-rate.md).
 
 References
 ----------
