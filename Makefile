@@ -38,11 +38,11 @@ bench: $(TEST_STAMP)
 
 # Re-derive the viscoelastic coefficients C0..C3 from the shipped multi-rate curves:
 # acl_rate_curves.csv (loading, 0.01-0.5 1/s) for granados2015_table5, and
-# acl_rate_curves_wide.csv (load-unload cycles, -1.5..1.5 1/s) for lenhart2015.
+# acl_rate_curves_wide.csv (loading ramps at 12 even rates, 0.01-1.5 1/s) for lenhart2015.
 viscoelastic-coefficients: $(STAMP)
 	$(BIN)/python -m kneesim.parameters.generate_rate_curves kneesim/parameters/data/acl_rate_curves.csv
 	$(BIN)/kneesim fit-viscoelastic kneesim/parameters/data/acl_rate_curves.csv
-	$(BIN)/python -m kneesim.parameters.generate_rate_curves kneesim/parameters/data/acl_rate_curves_wide.csv --rate-max 1.5 --unloading
+	$(BIN)/python -m kneesim.parameters.generate_rate_curves kneesim/parameters/data/acl_rate_curves_wide.csv --rate-max 1.5 --n-rates 12 --spacing linear
 	$(BIN)/kneesim fit-viscoelastic kneesim/parameters/data/acl_rate_curves_wide.csv
 
 clean:

@@ -253,7 +253,7 @@ def _print_check(report) -> None:
     for column in ("#", "test", "target", "value", "result"):
         table.add_column(column)
     for row in report_rows(report):
-        style = "green" if row[-1] == "PASS" else "red"
+        style = {"PASS": "green", "fail": "red"}.get(row[-1], "")
         table.add_row(*(Text(c) for c in row[:-1]), Text(row[-1], style=style))
     console.print(table)
 

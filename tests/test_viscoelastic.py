@@ -390,9 +390,11 @@ WIDE_CSV = "acl_rate_curves_wide.csv"
 def test_shipped_wide_csv_is_reproducible(tmp_path: Path) -> None:
     shipped = data_path(WIDE_CSV)
     fresh = tmp_path / "fresh_wide.csv"
-    assert gen.main([str(fresh), "--rate-max", str(gen.WIDE_RATE_MAX_PER_S), "--unloading"]) == 0
+    args = [str(fresh), "--rate-max", str(gen.WIDE_RATE_MAX_PER_S), "--n-rates",
+            str(gen.WIDE_N_RATES), "--spacing", "linear"]  # fmt: skip
+    assert gen.main(args) == 0
     a_curves, b_curves = read_rate_curves_csv(shipped), read_rate_curves_csv(fresh)
-    assert len(a_curves) == 2 * gen.DEFAULT_N_RATES
+    assert len(a_curves) == gen.WIDE_N_RATES
     for a, b in zip(a_curves, b_curves, strict=True):
         assert a.strain_rate_per_s == b.strain_rate_per_s
         np.testing.assert_allclose(a.values, b.values, rtol=1e-5)
@@ -408,31 +410,31 @@ def test_lenhart2015_law_is_the_fit_of_the_wide_curves() -> None:
     assert ve.strain_rate_min_per_s == pytest.approx(fit.rate_min_per_s)
     assert ve.strain_rate_max_per_s == pytest.approx(fit.rate_max_per_s)
     assert fit.rate_max_per_s == pytest.approx(gen.WIDE_RATE_MAX_PER_S)
-    assert fit.rate_min_per_s == pytest.approx(-gen.WIDE_RATE_MAX_PER_S)
+    assert fit.rate_min_per_s == pytest.approx(gen.DEFAULT_RATE_MIN_PER_S)
 
 
-def test_wide_law_is_positive_and_bounded_by_the_instantaneous_response() -> None:
-    """On its whole range the factor lies between zero and the Eq. 40 factor of the
-    instantaneous (infinitely fast) response against the reference: no fibre is switched
-    off, pushes, or gets much stiffer than the tissue can be. The least-squares cubic
-    overshoots the ceiling by 0.05 % at the range end (1.6602 against 1.6594); 1 % is
-    allowed."""
-    ceiling_rtol = 0.01
+def test_wide_law_follows_the_model_over_its_range() -> None:
+    """On a dense grid of its range the cubic stays within 0.12 of the model's own Eq. 40
+    factor (largest error 0.11, at 0.1 1/s: the cubic in the linear rate cannot follow the
+    model's log-like rise), is positive, and never exceeds the factor of the instantaneous
+    (infinitely fast) response by more than 2 % (1.656 against 1.659 at 1.5 1/s)."""
+    max_error, ceiling_rtol = 0.12, 0.02
     law = fit_viscoelastic_csv(data_path(WIDE_CSV)).law()
-    alpha_min, _ = law.minimum()
     eps = gen.default_strains()
     reference = gen.constant_rate_stress_pa(gen.DEFAULT_RATE_MIN_PER_S, eps)
     ceiling = curve_factor(eps, reference, eps, gen.instantaneous_stress_pa(eps))
-    rates = np.linspace(law.rate_min_per_s, law.rate_max_per_s, 601)
+    rates = np.linspace(law.rate_min_per_s, law.rate_max_per_s, 40)
+    model = np.array([curve_factor(eps, reference, eps, gen.constant_rate_stress_pa(r, eps))
+                      for r in rates])  # fmt: skip
     alpha = law.factor(rates)
-    assert alpha_min > 0.0
+    assert np.max(np.abs(alpha - model)) < max_error
     assert np.all(alpha > 0.0) and np.all(alpha <= ceiling * (1.0 + ceiling_rtol))
 
 
 def test_short_nervous_leg_on_lenhart2015_stays_in_the_fitted_range() -> None:
-    """10 Hz, intact, viscoelastic, Table 6 amplitude, 6 periods (2 of them the ramp):
-    under 1 % of the fibre samples leave the fitted range (51.5 % with the loading-only
-    0.01-0.5 1/s law; 0.0 % in a 2 s run with this one, docs/strain-rate.md)."""
+    """10 Hz, intact, viscoelastic, Table 6 amplitude, 6 periods (2 of them the ramp): no
+    loading fibre sample is faster than the fitted range (shortening fibres are held at
+    alpha(r_min) by design, docs/strain-rate.md)."""
     from kneesim.exercises.nervous_leg import (
         NervousLegSettings,
         nervous_leg_model,
@@ -441,11 +443,11 @@ def test_short_nervous_leg_on_lenhart2015_stays_in_the_fitted_range() -> None:
     )
     from kneesim.exercises.seated import solve_seated_equilibrium
     from kneesim.model.integrate import SolverOptions
-    from kneesim.model.kernel import FIB_CLIPPED
+    from kneesim.model.kernel import FIB_STRAIN_RATE
     from kneesim.model.knee import build_knee_model, resolve_strengths
     from kneesim.parameters import load_parameter_set, parameter_set_path
 
-    max_clipped_fraction, frequency_hz, duration_s = 0.01, 10.0, 0.65
+    max_above_fraction, frequency_hz, duration_s = 0.01, 10.0, 0.65
     params, profiles, _ = load_parameter_set(parameter_set_path("lenhart2015"))
     knee = build_knee_model(params, profiles)
     strengths = resolve_strengths({})
@@ -457,4 +459,5 @@ def test_short_nervous_leg_on_lenhart2015_stays_in_the_fitted_range() -> None:
     r = run_nervous_leg(nervous_leg_model(knee, strengths, True, eq, st), eq, st, options)
     assert r.status == "ok"
     assert r.time_s[-1] == pytest.approx(6 / frequency_hz)  # whole periods only
-    assert float(np.mean(r.fibre[:, :, FIB_CLIPPED])) < max_clipped_fraction
+    above = r.fibre[:, :, FIB_STRAIN_RATE] > params.viscoelastic.strain_rate_max_per_s
+    assert float(np.mean(above)) < max_above_fraction

@@ -21,7 +21,7 @@ PARAMETER_SETS = {
     "granados2015_table5": "granados2015_table5_knee.yaml",
 }
 #: The set used when a scenario names none.
-DEFAULT_SET_NAME = "granados2015_table5"
+DEFAULT_SET_NAME = "lenhart2015"
 
 
 def data_path(name: str) -> Path:

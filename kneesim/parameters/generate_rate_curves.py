@@ -67,25 +67,34 @@ Six rates log-spaced over 0.01-0.5 1/s, strains 0-0.10. Justification:
   errs by ~60 % between points. On 0.01-0.5 1/s it stays within ~8 % of the model over the
   0.01-5 1/s the knee fibres see in a 5-40 Hz vibration test (clipped above 0.5 1/s).
 
-Load-unload cycles (``--unloading``; ``acl_rate_curves_wide.csv`` of the lenhart2015 set)
-------------------------------------------------------------------------------------------
+Wide loading curves (``acl_rate_curves_wide.csv`` of the lenhart2015 set)
+--------------------------------------------------------------------------
 Measured on the lenhart2015 knee (``benchmarks/strain_rates.py``, docs/strain-rate.md), the
-fibres of the 5-40 Hz nervous-leg test shorten on about half of the samples and reach |r|
-up to 1.4 1/s (99th percentile, ACL 5 %); with the loading-only range 0.01-0.5 1/s the
-factor was held at a range end on 44-52 % of the samples, mostly at ``alpha(0.01)`` while
-the fibre unloads. A vibrating fibre loads and unloads at every rate, so the wide curves
-come from the constant-rate load-unload cycle (0 -> 0.10 -> 0, triangular, the cyclic
-protocol of ligament tests): for each rate ``r`` the loading branch is labelled ``+r`` and
-the unloading branch ``-r``; Eq. 40 compares both with the 0.01 1/s loading curve. In this
+loading fibres of the 5-40 Hz nervous-leg test reach 1.4 1/s (99th percentile of |r|,
+ACL 5 %), beyond the 0.01-0.5 1/s of the default curves. The wide curves are loading ramps
+at ``WIDE_N_RATES`` rates evenly spaced over 0.01-``WIDE_RATE_MAX_PER_S`` 1/s
+(``--rate-max 1.5 --n-rates 12 --spacing linear``). Evenly, not log-spaced: the thesis's
+cubic in the linear rate cannot follow the model's saturating, log-like factor over two
+decades, and on six log-spaced rates its least-squares fit passes the points (residual RMS
+0.04) but dips by 0.47 between the last two (0.55 and 1.5 1/s), where most fast samples
+lie; on twelve even rates it errs by at most 0.11 anywhere in the range (at 0.1 1/s) and
+dips by at most 0.04 (docs/strain-rate.md).
+
+Load-unload cycles (``--unloading``)
+------------------------------------
+A vibrating fibre also shortens, on about half of the samples. ``--unloading`` writes, for
+each rate ``r``, the loading branch (labelled ``+r``) and the unloading branch (labelled
+``-r``) of the constant-rate load-unload cycle (0 -> 0.10 -> 0, triangular, the cyclic
+protocol of ligament tests); Eq. 40 compares both with the 0.01 1/s loading curve. In this
 model the unloading branch lies below the loading branch at the same |r| (hysteresis: the
-cycle dissipates energy) but above the slow reference at fast rates (the tissue stiffens
-in both directions); the unloading stress is held at zero where the 1-D QLV would turn
-compressive (a slack fibre carries no force, thesis Eqs. 35-37). Six rates log-spaced over
-0.01-``WIDE_RATE_MAX_PER_S`` per branch, as for the loading curves. The honest limit: the
-model's factor depends on log|r| and jumps at r = 0 (0.70 just below, 1.00 just above),
-which no cubic in the signed rate follows: the least-squares cubic has a residual RMS of
-0.21 and errs by up to 0.45 at -0.01 1/s and 0.34 at -0.55 1/s, though it keeps loading
-above unloading at every |r| (docs/strain-rate.md).
+cycle dissipates energy) but above the slow reference at fast rates; the unloading stress
+is held at zero where the 1-D QLV would turn compressive (a slack fibre carries no force,
+thesis Eqs. 35-37). The factor depends on log|r| and jumps at r = 0 (0.70 just below, 1.00
+just above), which no cubic in the signed rate follows (residual RMS 0.21, errors up to
+0.45, and ``alpha(0) = 1.15``, i.e. fibres 15 % stiffer than the elastic law at rest), so
+the shipped sets fit loading curves only, as the thesis does, and hold the factor at
+``alpha(r_min)`` for shortening fibres; these curves document what a two-branch law would
+have to follow (docs/strain-rate.md).
 
 References
 ----------
@@ -146,6 +155,9 @@ WIDE_RATE_MAX_PER_S = 1.5
 """Fastest rate of the load-unload curves of the lenhart2015 set [1/s]: above the 99th
 percentile of |fibre strain rate| (1.42 1/s, ACL 5 %) of the 5-40 Hz nervous-leg test on
 that knee (docs/strain-rate.md)."""
+
+WIDE_N_RATES = 12
+"""Number of evenly spaced rates of the wide curves [-] (module docstring)."""
 
 DEFAULT_N_RATES = 6
 """Number of log-spaced strain rates [-]."""
@@ -414,6 +426,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--strain-max", type=float, default=DEFAULT_STRAIN_MAX)
     parser.add_argument("--n-strains", type=int, default=DEFAULT_N_STRAINS)
     parser.add_argument(
+        "--spacing", choices=("log", "linear"), default="log",
+        help="rates log-spaced (default) or evenly spaced between --rate-min and --rate-max",
+    )
+    parser.add_argument(
         "--unloading",
         action="store_true",
         help="also write the unloading branch of a load-unload cycle at each rate, "
@@ -424,7 +440,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error("need 0 < --rate-min < --rate-max and --n-rates >= 2")
     if not args.strain_max > 0.0 or args.n_strains < 2:
         parser.error("need --strain-max > 0 and --n-strains >= 2")
-    rates = np.geomspace(args.rate_min, args.rate_max, args.n_rates)
+    space = np.geomspace if args.spacing == "log" else np.linspace
+    rates = space(args.rate_min, args.rate_max, args.n_rates)
     strains = np.linspace(0.0, args.strain_max, args.n_strains)
     curves = generate_curves(rates, strains, unloading=args.unloading)
     out = write_curves_csv(args.out, curves)

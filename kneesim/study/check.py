@@ -25,8 +25,10 @@ C4     intact: no resonance peak in 5-40 Hz (5.5.4)
 D1     ACL 5 %: at its peak frequency, at least 10 % above the intact knee there
 =====  =====================================================================================
 
-Also reported: the fraction of fibre samples whose strain rate was outside the range the
-strain-rate factor was fitted on (held at the range ends), per nervous-leg condition.
+Also reported, per nervous-leg condition: the fraction of fibre samples whose strain rate
+was above the range the strain-rate factor was fitted on (held at ``alpha(r_max)``; target
+under 5 %), and the fraction below it (shortening or nearly static fibres, held at
+``alpha(r_min)`` by design: Eq. 41 is fitted on loading curves).
 """
 
 from __future__ import annotations
@@ -52,7 +54,7 @@ from kneesim.exercises.nervous_leg import (
 from kneesim.exercises.passive_flexion import PassiveFlexionBlock, run_passive_flexion
 from kneesim.exercises.seated import solve_seated_equilibrium
 from kneesim.model.integrate import SolverOptions
-from kneesim.model.kernel import FIB_CLIPPED
+from kneesim.model.kernel import FIB_STRAIN_RATE
 from kneesim.model.knee import KneeModel, resolve_strengths
 
 MM_PER_M = 1e3
@@ -73,6 +75,8 @@ C1_TARGET_N, C1_RTOL = 78.5, 0.01
 #: C2/C3 peak frequencies and tolerance [Hz]; D1 separation [-].
 C2_TARGET_HZ, C3_TARGET_HZ, PEAK_TOL_HZ = 37.0, 32.0, 2.0
 D1_SEPARATION = 0.10
+#: Largest fraction of fibre samples faster than the strain-rate factor's fitted range [-].
+MAX_ABOVE_RANGE = 0.05
 #: Nervous-leg settings of the check: viscoelastic, default solver tolerances of
 #: rosenbrock23, at most 3 s per case (the steady state is reached in 0.5-2 s).
 NERVOUS_LEG_MAX_DURATION_S = 3.0
@@ -100,14 +104,16 @@ class CheckReport:
     targets: tuple[TargetResult, ...]
     grid_hz: tuple[float, ...] = ()
     relative_amplitude: dict[str, list[float]] = field(default_factory=dict)
-    alpha_clipped_fraction: dict[str, float] = field(default_factory=dict)
+    #: per condition: fraction of fibre samples above / below the fitted rate range [-]
+    strain_rate_outside: dict[str, dict[str, float]] = field(default_factory=dict)
 
     def as_dict(self) -> dict:
         return asdict(self)
 
     @property
     def all_passed(self) -> bool:
-        return all(t.passed for t in self.targets)
+        """No target and no graded strain-rate row failed."""
+        return all(row[-1] != "fail" for row in report_rows(self))
 
 
 # ------------------------------------------------------------------------------------------
@@ -219,19 +225,24 @@ def check_physiology(knee: KneeModel) -> list[TargetResult]:
 
 def frequency_response(
     knee: KneeModel, deficiencies: dict, grid_hz, max_duration_s: float
-) -> tuple[np.ndarray, float]:
-    """Viscoelastic relative amplitudes over ``grid_hz`` and the clipped-rate fraction."""
+) -> tuple[np.ndarray, dict[str, float]]:
+    """Viscoelastic relative amplitudes over ``grid_hz`` and the strain rates outside the
+    fitted range (fractions of all fibre samples above and below it)."""
     strengths = resolve_strengths(deficiencies)
     eq = solve_seated_equilibrium(knee, strengths)
     options = SolverOptions(rtol=1e-3, atol=1e-6, method="rosenbrock23")
-    amplitudes, clipped, samples = [], 0.0, 0
+    ve = knee.viscoelastic
+    amplitudes, above, below, samples = [], 0, 0, 0
     for f in grid_hz:
         st = NervousLegSettings(float(f), table6_amplitude_m(f), max_duration_s=max_duration_s)
         r = run_nervous_leg(nervous_leg_model(knee, strengths, True, eq, st), eq, st, options)
         amplitudes.append(r.relative_amplitude)
-        clipped += float(np.sum(r.fibre[:, :, FIB_CLIPPED]))
-        samples += r.fibre[:, :, FIB_CLIPPED].size
-    return np.array(amplitudes), clipped / max(samples, 1)
+        rate = r.fibre[:, :, FIB_STRAIN_RATE]
+        above += int(np.sum(rate > ve.rate_max_per_s))
+        below += int(np.sum(rate < ve.rate_min_per_s))
+        samples += rate.size
+    n = max(samples, 1)
+    return np.array(amplitudes), {"above": above / n, "below": below / n}
 
 
 def _peak_text(peak) -> str:
@@ -271,13 +282,13 @@ def run_check(
     if not nervous_leg:
         return CheckReport(name, tuple(targets))
     grid = np.asarray(grid_hz, dtype=float)
-    curves, clipped = {}, {}
+    curves, outside = {}, {}
     for label, deficiencies in CONDITIONS.items():
-        curves[label], clipped[label] = frequency_response(knee, deficiencies, grid,
+        curves[label], outside[label] = frequency_response(knee, deficiencies, grid,
                                                            max_duration_s)  # fmt: skip
     targets += grade_frequency_responses(grid, curves)
     return CheckReport(name, tuple(targets), tuple(grid.tolist()),
-                       {k: v.tolist() for k, v in curves.items()}, clipped)  # fmt: skip
+                       {k: v.tolist() for k, v in curves.items()}, outside)  # fmt: skip
 
 
 # ------------------------------------------------------------------------------------------
@@ -286,12 +297,18 @@ def run_check(
 
 
 def report_rows(report: CheckReport) -> list[tuple[str, str, str, str, str]]:
-    """``(id, test, target, value, PASS/fail)`` rows, then one row per clipped fraction."""
+    """``(id, test, target, value, result)`` rows: the targets, then per nervous-leg
+    condition the strain rates above the fitted range (graded against
+    :data:`MAX_ABOVE_RANGE`) and below it (reported, ``info``)."""
     rows = [(t.target_id, t.test, t.target, t.value, "PASS" if t.passed else "fail")
             for t in report.targets]  # fmt: skip
-    for label, fraction in report.alpha_clipped_fraction.items():
-        rows.append(("alpha", f"strain rate outside the fitted range, {label}", "< 5 %",
-                     f"{fraction:.1%} of fibre samples", "PASS" if fraction < 0.05 else "fail"))
+    for label, fraction in report.strain_rate_outside.items():
+        above, below = fraction["above"], fraction["below"]
+        rows.append(("alpha", f"strain rate above the fitted range, {label}",
+                     f"< {MAX_ABOVE_RANGE:.0%} of fibre samples", f"{above:.1%}",
+                     "PASS" if above < MAX_ABOVE_RANGE else "fail"))
+        rows.append(("alpha", f"strain rate below the fitted range (shortening), {label}",
+                     "held at alpha(r_min)", f"{below:.1%}", "info"))
     return rows
 
 
