@@ -111,9 +111,8 @@ def run(
 @app.command()
 def validate(scenario: Annotated[Path, typer.Argument(help="scenario YAML file")]) -> None:
     """Check a scenario (schema, ranges, parameter file) without running it."""
-    from kneesim.config.scenario import load_scenario
-    from kneesim.exercises.knee_extension import extension_settings_from_block
-    from kneesim.runner import build_knee
+    from kneesim.exercises.base import build_knee
+    from kneesim.exercises.registry import get_exercise, load_scenario
     from kneesim.study.schema import is_sweep_file
 
     if is_sweep_file(scenario):
@@ -121,15 +120,13 @@ def validate(scenario: Annotated[Path, typer.Argument(help="scenario YAML file")
         return
     try:
         sc, _ = load_scenario(scenario)
+        exercise = get_exercise(sc.exercise, str(scenario))
         build_knee(sc, scenario)
-        if sc.exercise == "knee_extension":  # reads and checks the quadriceps table
-            extension_settings_from_block(sc.knee_extension, scenario)
+        exercise.settings(sc, str(scenario))  # reads and checks any file the block names
     except KneesimUserError as exc:
         fail_usage(exc)
-    detail = ("" if sc.exercise in ("knee_extension", "drawer")
-              else f", {len(sc.excitation.frequencies_hz)} frequencies")  # fmt: skip
-    console.print(f"{scenario}: ok ({sc.exercise}, {sc.ligament_model}{detail})",
-                  highlight=False)  # fmt: skip
+    console.print(f"{scenario}: ok ({sc.exercise}, {sc.ligament_model}"
+                  f"{exercise.describe(sc)})", highlight=False)  # fmt: skip
 
 
 def _validate_sweep(scenario: Path) -> None:
@@ -158,7 +155,7 @@ def schema(
     sweep: Annotated[bool, typer.Option("--sweep", help="the schema of sweep files")] = False,
 ) -> None:
     """Print the JSON Schema of scenario files (run scenarios, or sweeps with --sweep)."""
-    from kneesim.config.scenario import Scenario
+    from kneesim.exercises.registry import Scenario
     from kneesim.study.schema import SweepScenario
 
     print(json.dumps((SweepScenario if sweep else Scenario).model_json_schema(), indent=2))
@@ -170,7 +167,7 @@ def plot(
     output: Annotated[Path | None, typer.Option("-o", "--output", help="PNG path")] = None,
 ) -> None:
     """Plot a result file (time response, frequency response, drawer test) as PNG."""
-    from kneesim.output.plots import plot_result
+    from kneesim.runner import plot_result
 
     try:
         written = plot_result(result, output)

@@ -2,7 +2,7 @@
 
 Commands parse options and delegate to :mod:`kneesim.study`; this module only displays.
 ``exit_if_sweep`` lets ``kneesim run`` hand sweep scenarios over to the code here;
-``kneesim plot`` recognises sweep files in :func:`kneesim.output.plots.plot_result`.
+``kneesim plot`` recognises sweep files in :func:`kneesim.runner.plot_result`.
 """
 
 from __future__ import annotations

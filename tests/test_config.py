@@ -5,8 +5,8 @@ from pathlib import Path
 
 import pytest
 
-from kneesim.config.scenario import Scenario, load_scenario
 from kneesim.errors import KneesimUserError
+from kneesim.exercises.registry import Scenario, load_scenario
 from kneesim.model.knee import resolve_strengths
 from kneesim.parameters import load_parameter_set
 

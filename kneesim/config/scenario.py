@@ -1,5 +1,10 @@
 """Scenario schema: what a study asks for, validated once at load time.
 
+The blocks every exercise shares live here (:class:`ScenarioBase`); each exercise adds its
+own blocks (declared in its module), and :func:`compose_scenario` joins them into the one
+scenario model (:data:`kneesim.exercises.registry.Scenario`), so this package never
+imports the exercises.
+
 Every field documents its unit. Unknown keys are rejected (``extra="forbid"``), so a typo
 is an error with the file and the dotted key, never a silently ignored setting. Strength
 fractions may be written as ``0.05`` or ``"5%"``.
@@ -7,16 +12,23 @@ fractions may be written as ``0.05`` or ``"5%"``.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationError, model_validator
+from pydantic import (
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Field,
+    ValidationError,
+    create_model,
+    model_validator,
+)
 
-from kneesim.config.yaml_io import load_yaml_mapping, validation_error_to_user_error
+from kneesim.anatomy import FIBRE_NAMES, LIGAMENT_FIBRES
+from kneesim.config.yaml_io import validation_error_to_user_error
 from kneesim.errors import KneesimUserError
-from kneesim.exercises.drawer import DrawerBlock
-from kneesim.exercises.knee_extension import KneeExtensionBlock
-from kneesim.model.knee import FIBRE_NAMES, LIGAMENT_FIBRES
 
 #: Table 6 of the thesis: A f^2 = 0.625 m Hz^2, i.e. a constant acceleration amplitude
 #: A (2 pi f)^2 = 24.67 m/s^2.
@@ -136,12 +148,10 @@ class Output(_Strict):
     save_histories: bool = Field(True, description="store full time histories")
 
 
-class Scenario(_Strict):
-    """A kneesim study."""
+class ScenarioBase(_Strict):
+    """The part of a kneesim scenario every exercise shares."""
 
-    exercise: Literal["nervous_leg", "static_equilibrium", "drawer", "knee_extension"] = Field(
-        "nervous_leg", description="which test to run"
-    )
+    exercise: str = Field("nervous_leg", description="which test to run")
     description: str = ""
     ligament_model: Literal["elastic", "viscoelastic"] = Field(
         "viscoelastic", description="alpha = 1 (elastic) or alpha(strain rate) (Eq. 41)"
@@ -152,22 +162,12 @@ class Scenario(_Strict):
         "0.05 or '5%'; 0 removes it",
     )
     knee: Knee = Field(default_factory=Knee)
-    excitation: Excitation = Field(default_factory=Excitation)
-    steady_state: SteadyState = Field(default_factory=SteadyState)
     solver: Solver = Field(default_factory=Solver)
     parameters: Parameters = Field(default_factory=Parameters)
     output: Output = Field(default_factory=Output)
-    drawer: DrawerBlock = Field(
-        default_factory=DrawerBlock,
-        description="drawer test (exercise: drawer), thesis 4.6.4; displacements in mm",
-    )
-    knee_extension: KneeExtensionBlock = Field(
-        default_factory=KneeExtensionBlock,
-        description="knee extension (exercise: knee_extension), thesis chapter VI",
-    )
 
     @model_validator(mode="after")
-    def _known_names(self) -> Scenario:
+    def _known_names(self) -> ScenarioBase:
         known = set(LIGAMENT_FIBRES) | set(FIBRE_NAMES)
         for name in self.deficiencies:
             if name not in known:
@@ -178,16 +178,41 @@ class Scenario(_Strict):
         return self
 
 
-def load_scenario(path: Path) -> tuple[Scenario, dict[str, Any]]:
-    """Read and validate a scenario file; returns the model and the raw mapping."""
-    raw = load_yaml_mapping(Path(path))
+def compose_scenario(
+    exercises: Sequence[str], default: str,
+    blocks: Sequence[tuple[str, type[BaseModel], str]],
+) -> type[ScenarioBase]:  # fmt: skip
+    """The scenario model of these exercises: :class:`ScenarioBase` plus their blocks.
+
+    Parameters
+    ----------
+    exercises : sequence of str
+        The allowed values of ``exercise:``.
+    default : str
+        The exercise of a scenario that names none.
+    blocks : sequence of (key, model, description)
+        One top-level block per entry, defaulting to the model's defaults.
+    """
+    fields: dict[str, Any] = {
+        "exercise": (Literal[tuple(exercises)], Field(default, description="which test to run")),
+    }
+    for key, model, description in blocks:
+        if key in fields or key in ScenarioBase.model_fields:
+            raise ValueError(f"scenario block {key!r} is declared twice")
+        fields[key] = (model, Field(default_factory=model, description=description))
+    return create_model("Scenario", __base__=ScenarioBase, __doc__="A kneesim study.",
+                        **fields)  # fmt: skip
+
+
+def validate_scenario(model: type[ScenarioBase], raw: dict[str, Any], source: str):
+    """Validate a scenario mapping; errors name ``source`` and the dotted key."""
     try:
-        return Scenario.model_validate(raw), raw
+        return model.model_validate(raw)
     except ValidationError as exc:
-        raise validation_error_to_user_error(exc, str(path)) from None
+        raise validation_error_to_user_error(exc, source) from None
 
 
-def resolve_parameter_file(scenario: Scenario, scenario_path: Path) -> Path | None:
+def resolve_parameter_file(scenario: ScenarioBase, scenario_path: Path) -> Path | None:
     """Parameter file path, relative to the scenario's folder; checked to exist."""
     if scenario.parameters.file is None:
         return None

@@ -56,14 +56,17 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Literal, NamedTuple
 
+import h5py
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 from scipy.optimize import least_squares
 
 from kneesim.errors import SolverFailure
+from kneesim.exercises.base import Exercise, ScenarioBlock
 from kneesim.exercises.seated import StaticProbe
 from kneesim.geometry.curves import BoneCurve
 from kneesim.geometry.frames import rotation, to_global
@@ -80,6 +83,7 @@ from kneesim.model.kernel import (
     FIB_STRAIN,
 )
 from kneesim.model.knee import KneeModel
+from kneesim.output.drawer_results import plot_drawer, write_drawer
 
 Mode = Literal["held", "relaxed"]
 Standing = Literal["reference", "equilibrium"]
@@ -606,3 +610,36 @@ def run_drawer(knee: KneeModel, strengths: ArrayLike, settings: DrawerSettings) 
         anterior = _relaxed_branch(probe, femur_pose, standing, [x for x in d if x > 0], settings)
         states = [*posterior, *([(zero, standing_nfev)] if 0.0 in d else []), *anterior]
     return _stack(settings, knee, femur_pose, standing, standing_nfev, states)
+
+
+class Drawer(Exercise):
+    """The quasi-static drawer test (module docstring): femur fixed, tibia displaced."""
+
+    name = "drawer"
+    title = "drawer"
+    summary = ("tibia displaced anteriorly and posteriorly against the fixed femur, "
+               "quasi-static, elastic fibres (thesis 4.6.4)")  # fmt: skip
+    blocks = (ScenarioBlock("drawer", DrawerBlock, "drawer test (exercise: drawer), thesis "
+                            "4.6.4; displacements in mm"),)  # fmt: skip
+    result_group = "drawer"
+    sweep_engine = None
+
+    def settings(self, scenario, source: str) -> DrawerSettings:
+        return drawer_settings_from_block(scenario.drawer)
+
+    def solve(self, knee, strengths, viscoelastic, settings: DrawerSettings,
+              options) -> DrawerResult:  # fmt: skip
+        return run_drawer(knee, strengths, settings)
+
+    def write(self, group: h5py.Group, result: DrawerResult, scenario) -> None:
+        write_drawer(group, result)
+
+    def report(self, result: DrawerResult, settings: DrawerSettings) -> str:
+        return f"drawer: {len(result.displacement_m)} displacements, {settings.mode} mode"
+
+    def solver_header(self, settings: DrawerSettings, options) -> dict:
+        return {"equilibrium": "least_squares lm, continuation" if settings.mode == "relaxed"
+                else "none (held)"}  # fmt: skip
+
+    def plot(self, f: h5py.File, base: Path) -> list[Path]:
+        return plot_drawer(f[self.result_group], base.with_suffix(""))

@@ -30,11 +30,13 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import h5py
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 from scipy.optimize import least_squares
 
 from kneesim.errors import KneesimUserError, SolverFailure
+from kneesim.exercises.base import Exercise, ScenarioBlock
 from kneesim.exercises.seated import FEMUR_HORIZONTAL_RAD, solve_seated_equilibrium
 from kneesim.forces.quadriceps import read_table_csv, validate_table
 from kneesim.geometry.frames import rotation, to_global
@@ -54,6 +56,7 @@ from kneesim.model.integrate import SolverOptions, integrate
 from kneesim.model.kernel import QF_FLEXION, evaluate
 from kneesim.model.knee import KneeModel
 from kneesim.model.record import record_details, record_quadriceps
+from kneesim.output.extension_results import plot_knee_extension, write_knee_extension
 
 #: Patellar flexion per unit knee flexion of the initial guess [-] (ESTIMATE: in vivo the
 #: patella flexes about 0.6-0.7 degree per degree of knee flexion).
@@ -389,3 +392,50 @@ def extension_settings_from_block(block: KneeExtensionBlock,
         release_s=block.release_s, table_flexion_rad=None if angles is None else tuple(angles),
         table_force_n=None if forces is None else tuple(forces),
     )  # fmt: skip
+
+
+class KneeExtension(Exercise):
+    """Knee extension from the seated pose to full extension (thesis chapter VI)."""
+
+    name = "knee_extension"
+    title = "knee extension"
+    summary = ("femur fixed, tibia and patella free, the quadriceps extends the knee "
+               "(thesis chapter VI)")  # fmt: skip
+    blocks = (ScenarioBlock("knee_extension", KneeExtensionBlock, "knee extension (exercise: "
+                            "knee_extension), thesis chapter VI"),)  # fmt: skip
+    result_group = "knee_extension"
+    needs_patella = True
+    sweep_engine = "cases"
+
+    def settings(self, scenario, source: str) -> KneeExtensionSettings:
+        return extension_settings_from_block(scenario.knee_extension, source)
+
+    def solve(self, knee, strengths, viscoelastic, settings: KneeExtensionSettings,
+              options: SolverOptions) -> KneeExtensionResult:  # fmt: skip
+        eq = solve_extension_equilibrium(knee, strengths, settings)
+        model = knee_extension_model(knee, strengths, viscoelastic, eq, settings)
+        return run_knee_extension(model, eq, settings, options)
+
+    def write(self, group: h5py.Group, result: KneeExtensionResult, scenario) -> None:
+        block = scenario.knee_extension if scenario is not None else None
+        span = block.smoothing_span if block is not None and block.smoothing else None
+        write_knee_extension(group, result, span)
+
+    def status(self, result: KneeExtensionResult) -> str:
+        return result.status
+
+    def summary_row(self, result: KneeExtensionResult) -> dict:
+        return {"case": "knee_extension", "status": result.status, "message": result.message,
+                "reached_full_extension": result.reached_full_extension,
+                "t_reached_s": float(result.time_s[-1]),
+                "wall_time_s": result.stats["wall_time_s"]}  # fmt: skip
+
+    def report(self, result: KneeExtensionResult, settings) -> str:
+        row = self.summary_row(result)
+        where = "full extension" if result.reached_full_extension else "stopped"
+        return (f"knee extension: {result.status}, {where} at t = {row['t_reached_s']:.4g} s "
+                f"({row['wall_time_s']:.2f} s wall)"
+                + (f" - {result.message}" if result.message else ""))  # fmt: skip
+
+    def plot(self, f: h5py.File, base: Path) -> list[Path]:
+        return plot_knee_extension(f[self.result_group], base.with_suffix(""))

@@ -13,16 +13,23 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
+from pathlib import Path
 
+import h5py
 import numpy as np
 
 from kneesim.analysis.steady_state import SteadyStateTracker, first_harmonic, half_peak_to_peak
-from kneesim.exercises.seated import SeatedEquilibrium
+from kneesim.config.scenario import Excitation, ScenarioBase, SteadyState
+from kneesim.errors import KneesimUserError
+from kneesim.exercises.base import Exercise, ScenarioBlock, SingleRun
+from kneesim.exercises.seated import SeatedEquilibrium, seated_start
 from kneesim.model.assemble import AssembledModel, Pinned, assemble, initial_state
 from kneesim.model.integrate import SolverOptions, integrate
 from kneesim.model.kernel import excitation
 from kneesim.model.knee import KneeModel
 from kneesim.model.record import record_details, record_poses
+from kneesim.output.plots import MM_PER_M, plot_frequency_response, plot_time_response
+from kneesim.output.results import write_frequency_response, write_nervous_leg_case
 
 #: Table 6 of the thesis: A f^2 is constant, 0.025 m x (5 Hz)^2 = 0.625 m Hz^2.
 TABLE6_AMPLITUDE_CONSTANT_M_HZ2 = 0.625
@@ -163,3 +170,100 @@ def _last_change(tracker: SteadyStateTracker) -> float:
     if len(a) < 2:
         return float("nan")
     return abs(a[-1] - a[-2]) / max(abs(a[-1]), np.finfo(float).tiny)
+
+
+def case_settings(scenario: ScenarioBase, index: int) -> NervousLegSettings:
+    """Settings of the scenario's ``index``-th frequency."""
+    st, ex = scenario.steady_state, scenario.excitation
+    return NervousLegSettings(
+        frequency_hz=ex.frequencies_hz[index], amplitude_m=ex.amplitude_m(index),
+        ramp_periods=ex.ramp_periods, samples_per_period=st.samples_per_period,
+        steady_rtol=st.rtol, steady_consecutive=st.consecutive_periods,
+        min_periods=st.min_periods, max_duration_s=st.max_duration_s,
+    )  # fmt: skip
+
+
+def case_row(index: int, result: NervousLegResult) -> dict:
+    """The summary row of one frequency of a single run."""
+    s = result.settings
+    return {
+        "case": f"case_{index:03d}", "frequency_hz": s.frequency_hz,
+        "amplitude_m": s.amplitude_m, "status": result.status,
+        "message": result.message, "steady_state_reached": result.steady_state_reached,
+        "relative_amplitude": result.relative_amplitude,
+        "harmonic_relative_amplitude": result.harmonic_relative_amplitude,
+        "harmonic_phase_rad": result.harmonic_phase_rad,
+        "t_reached_s": result.t_reached_s, "wall_time_s": result.stats["wall_time_s"],
+    }  # fmt: skip
+
+
+class NervousLeg(Exercise):
+    """The nervous-leg frequency response (thesis chapter V); one case per frequency."""
+
+    name = "nervous_leg"
+    title = "nervous leg"
+    summary = ("hip pinned, ankle driven vertically; relative amplitude of the femur per "
+               "frequency (thesis chapter V)")  # fmt: skip
+    blocks = (
+        ScenarioBlock("excitation", Excitation, "ankle drive of the nervous-leg test"),
+        ScenarioBlock("steady_state", SteadyState, "when a nervous-leg case is steady"),
+    )
+    result_group = "cases"
+    sweep_engine = "frequency_response"
+
+    def settings(self, scenario: ScenarioBase, source: str) -> tuple[NervousLegSettings, ...]:
+        """One settings record per frequency of the scenario."""
+        return tuple(case_settings(scenario, i)
+                     for i in range(len(scenario.excitation.frequencies_hz)))  # fmt: skip
+
+    def describe(self, scenario: ScenarioBase) -> str:
+        return f", {len(scenario.excitation.frequencies_hz)} frequencies"
+
+    def write(self, group: h5py.Group, result: NervousLegResult, scenario) -> None:
+        write_nervous_leg_case(group, result, scenario is None or
+                               scenario.output.save_histories)  # fmt: skip
+
+    def run(self, run: SingleRun) -> None:
+        """The seated equilibrium, then each frequency in turn, written as it finishes."""
+        eq = seated_start(run, "running")
+        if eq is None:
+            return
+        n = len(run.settings)
+        for i, settings in enumerate(run.settings):
+            run.reporter.case_started(i, n, f"{settings.frequency_hz:g} Hz",
+                                      settings.max_duration_s)  # fmt: skip
+            model = nervous_leg_model(run.knee, run.strengths, run.viscoelastic, eq, settings)
+            result = run_nervous_leg(model, eq, settings, run.options, run.reporter.progress)
+            row = case_row(i, result)
+            run.add_case(row)
+
+            def fill(f: h5py.File, row=row, result=result) -> None:
+                self.write(f.create_group(f"cases/{row['case']}"), result, run.scenario)
+                if "frequency_response" in f:
+                    del f["frequency_response"]
+                write_frequency_response(f.create_group("frequency_response"),
+                                         run.summary.cases)  # fmt: skip
+
+            last = "failed" if run.summary.failed else "ok"
+            run.append(fill, "running" if i + 1 < n else last)
+            run.reporter.case_finished(i, row)
+
+    def plot(self, f: h5py.File, base: Path) -> list[Path]:
+        """Time response of every case with histories; the frequency response of several."""
+        cases = sorted(f["cases"]) if "cases" in f else []
+        if not cases:
+            raise KneesimUserError("the file has no cases to plot", source=f.filename)
+        written = []
+        with_history = [c for c in cases if "time" in f["cases"][c]]
+        for i, name in enumerate(with_history):
+            g = f["cases"][name]
+            out = base if i == 0 else base.with_name(f"{base.stem}_{name}{base.suffix}")
+            title = (f"nervous leg, {g.attrs['frequency_hz']:g} Hz, ankle amplitude "
+                     f"{g.attrs['amplitude_m'] * MM_PER_M:.3g} mm")  # fmt: skip
+            written.append(plot_time_response(g, title, out))
+        if "frequency_response" in f and len(cases) > 1:
+            fr = f["frequency_response"]
+            curve = [("this run", fr["frequency"][:], fr["relative_amplitude"][:], "-")]
+            out = base.with_name(f"{base.stem}_frequency_response{base.suffix}")
+            written.append(plot_frequency_response(curve, "frequency response", out))
+        return written

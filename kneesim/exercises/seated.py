@@ -12,15 +12,18 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import h5py
 import numpy as np
 from scipy.optimize import least_squares
 
 from kneesim.errors import SolverFailure
+from kneesim.exercises.base import Exercise, SingleRun
 from kneesim.geometry.curves import fit_circle
 from kneesim.geometry.frames import rotation, to_global
 from kneesim.model.assemble import BODY_ORDER, Fixed, anatomical_to_com_pose, assemble
 from kneesim.model.kernel import FIB_FORCE, evaluate
 from kneesim.model.knee import KneeModel
+from kneesim.output.results import write_equilibrium
 
 FEMUR_HORIZONTAL_RAD = np.pi / 2  # femur anatomical +y along global -X (thigh on the seat)
 #: Moment residual accepted as equilibrium [N m]: about 1e-8 of the femur's gravity moment
@@ -155,3 +158,51 @@ def solve_seated_equilibrium(
         residual_nm=moments,
         iterations=int(sol.nfev),
     )
+
+
+def seated_start(run: SingleRun, status: str) -> SeatedEquilibrium | None:
+    """Solve the seated equilibrium of a run and write the file with it (None if none).
+
+    The equilibrium goes to the group ``equilibrium`` and its reactions to the run's summary;
+    without an equilibrium the file records the failure.
+    """
+    flexion_rad = float(np.radians(run.scenario.knee.flexion_deg))
+    try:
+        eq = solve_seated_equilibrium(run.knee, run.strengths, flexion_rad)
+    except SolverFailure as exc:
+        run.fail("equilibrium", exc)
+        run.summary.equilibrium = {"status": "failed", "message": str(exc)}
+        return None
+    run.summary.equilibrium = {
+        "status": "ok", "ankle_reaction_y_n": float(eq.ankle_reaction_n[1]),
+        "hip_reaction_y_n": float(eq.hip_reaction_n[1]),
+        "contact_force_n": float(np.hypot(*eq.contact_force_n)),
+    }  # fmt: skip
+
+    def fill(f: h5py.File) -> None:
+        write_equilibrium(f.create_group("equilibrium"), eq)
+
+    run.write_new(fill, status)
+    return eq
+
+
+class StaticEquilibrium(Exercise):
+    """Seated static equilibrium (thesis 5.4): hip and ankle pinned, no time integration."""
+
+    name = "static_equilibrium"
+    title = "static equilibrium"
+    summary = "seated equilibrium at knee.flexion_deg, hip and ankle pinned (thesis 5.4)"
+    result_group = "equilibrium"
+
+    def settings(self, scenario, source: str) -> float:
+        """The knee flexion of the seated pose [rad]."""
+        return float(np.radians(scenario.knee.flexion_deg))
+
+    def solve(self, knee, strengths, viscoelastic, settings, options) -> SeatedEquilibrium:
+        return solve_seated_equilibrium(knee, strengths, settings)
+
+    def write(self, group: h5py.Group, result: SeatedEquilibrium, scenario) -> None:
+        write_equilibrium(group, result)
+
+    def run(self, run: SingleRun) -> None:
+        seated_start(run, "ok")

@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from kneesim.anatomy import FIBRE_NAMES, LIGAMENT_FIBRES
 from kneesim.errors import KneesimUserError
 from kneesim.forces.ligament import FibreConstants, constants_from_blankevoort
 from kneesim.forces.quadriceps import read_table_csv
@@ -21,21 +22,6 @@ from kneesim.parameters.schema import BoneProfiles, ParameterSet
 
 #: Points of the wrap curve the wrap circle is fitted through (fit converged to < 1 um).
 WRAP_FIT_SAMPLES = 200
-
-#: Fibre order of the thesis's Table 4.
-FIBRE_NAMES = (
-    "ACLant", "ACLpos", "PCLant", "PCLpos", "LCL",
-    "MCLant", "MCLdeep", "MCLoblq", "PSCAPmed", "PSCAPlat",
-)  # fmt: skip
-
-#: Ligaments and the fibres that model them (thesis sections 2.3, 4.6).
-LIGAMENT_FIBRES = {
-    "ACL": ("ACLant", "ACLpos"),
-    "PCL": ("PCLant", "PCLpos"),
-    "MCL": ("MCLant", "MCLdeep", "MCLoblq"),
-    "LCL": ("LCL",),
-    "PSCAP": ("PSCAPmed", "PSCAPlat"),
-}
 
 
 @dataclass(frozen=True)

@@ -32,14 +32,17 @@ Plots read the file only (matplotlib, Agg backend).
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import h5py
 import numpy as np
 
 from kneesim.errors import KneesimUserError
-from kneesim.exercises.drawer import DrawerResult
 from kneesim.model.knee import LIGAMENT_FIBRES
 from kneesim.output.hdf5 import open_for_reading, write
+
+if TYPE_CHECKING:  # the exercise imports this module for its layout
+    from kneesim.exercises.drawer import DrawerResult
 
 #: Name of the drawer group in a result file.
 DRAWER_GROUP = "drawer"

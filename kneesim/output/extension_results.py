@@ -29,12 +29,12 @@ Plots read the file only (matplotlib, Agg backend).
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import h5py
 import numpy as np
 
 from kneesim.analysis.smoothing import robust_loess
-from kneesim.exercises.knee_extension import KneeExtensionResult
 from kneesim.model.kernel import (
     CON_FX,
     CON_FY,
@@ -48,6 +48,9 @@ from kneesim.model.kernel import (
 )
 from kneesim.model.knee import FIBRE_NAMES, LIGAMENT_FIBRES
 from kneesim.output.hdf5 import write
+
+if TYPE_CHECKING:  # the exercise imports this module for its layout
+    from kneesim.exercises.knee_extension import KneeExtensionResult
 
 EXTENSION_GROUP = "knee_extension"
 SMOOTHED_SERIES = ("patella_flexion", "fibres/force", "patellar_tendon/force",

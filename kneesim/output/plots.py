@@ -1,4 +1,5 @@
-"""Plots read result files, never live solver objects (matplotlib, Agg backend)."""
+"""Figures shared by the exercises' plots; plots read result files, never live solver
+objects (matplotlib, Agg backend)."""
 
 from __future__ import annotations
 
@@ -7,20 +8,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from kneesim.errors import KneesimUserError
-from kneesim.output.drawer_results import DRAWER_GROUP, plot_drawer
-from kneesim.output.extension_results import EXTENSION_GROUP, plot_knee_extension
-from kneesim.output.hdf5 import open_for_reading
-
 MM_PER_M = 1e3
-
-
-def _open(path: Path) -> h5py.File:
-    f = open_for_reading(path)
-    if f.attrs.get("format") != "kneesim-result":
-        f.close()
-        raise KneesimUserError("not a kneesim result file", source=str(path))
-    return f
 
 
 def _figure():
@@ -68,40 +56,3 @@ def plot_frequency_response(curves: list[tuple[str, np.ndarray, np.ndarray, str]
     fig.savefig(out, dpi=120)
     plt.close(fig)
     return out
-
-
-def plot_result(path: Path, output: Path | None = None) -> list[Path]:
-    """Draw the figures a result file supports; returns the PNG paths written."""
-    from kneesim.output.extension_sweep_results import is_extension_sweep, plot_extension_sweep
-    from kneesim.output.sweep_results import is_sweep_result  # sweep plots import this module
-    from kneesim.study.plots import plot_sweep
-
-    path = Path(path)
-    if path.is_file() and is_sweep_result(path):
-        return plot_sweep(path, output)
-    if path.is_file() and is_extension_sweep(path):
-        return plot_extension_sweep(path, output)
-    base = Path(output) if output is not None else path.with_suffix(".png")
-    base.parent.mkdir(parents=True, exist_ok=True)
-    written = []
-    with _open(path) as f:
-        if DRAWER_GROUP in f:
-            return plot_drawer(f[DRAWER_GROUP], base.with_suffix(""))
-        if EXTENSION_GROUP in f:
-            return plot_knee_extension(f[EXTENSION_GROUP], base.with_suffix(""))
-        cases = sorted(f["cases"]) if "cases" in f else []
-        with_history = [c for c in cases if "time" in f["cases"][c]]
-        if not cases:
-            raise KneesimUserError("the file has no cases to plot", source=str(path))
-        for i, name in enumerate(with_history):
-            g = f["cases"][name]
-            out = base if i == 0 else base.with_name(f"{base.stem}_{name}{base.suffix}")
-            title = (f"nervous leg, {g.attrs['frequency_hz']:g} Hz, ankle amplitude "
-                     f"{g.attrs['amplitude_m'] * MM_PER_M:.3g} mm")  # fmt: skip
-            written.append(plot_time_response(g, title, out))
-        if "frequency_response" in f and len(cases) > 1:
-            fr = f["frequency_response"]
-            curve = [("this run", fr["frequency"][:], fr["relative_amplitude"][:], "-")]
-            out = base.with_name(f"{base.stem}_frequency_response{base.suffix}")
-            written.append(plot_frequency_response(curve, "frequency response", out))
-    return written

@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import h5py
 import numpy as np
 
-from kneesim.exercises.nervous_leg import NervousLegResult
-from kneesim.exercises.seated import SeatedEquilibrium
+from kneesim.anatomy import FIBRE_NAMES
 from kneesim.model.kernel import (
     CON_AREA,
     CON_FX,
@@ -22,8 +23,11 @@ from kneesim.model.kernel import (
     FIB_STRAIN,
     FIB_STRAIN_RATE,
 )  # fmt: skip
-from kneesim.model.knee import FIBRE_NAMES
 from kneesim.output.hdf5 import FORMAT_VERSION, write, write_text
+
+if TYPE_CHECKING:  # the exercises import this module for their layouts
+    from kneesim.exercises.nervous_leg import NervousLegResult
+    from kneesim.exercises.seated import SeatedEquilibrium
 
 
 def write_header(f: h5py.File, *, exercise: str, scenario_yaml: str, parameters_yaml: str,

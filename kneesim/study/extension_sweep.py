@@ -23,6 +23,7 @@ import numpy as np
 import yaml
 
 from kneesim.errors import KneesimUserError
+from kneesim.exercises.base import build_knee, solver_options
 from kneesim.exercises.knee_extension import extension_settings_from_block
 from kneesim.model.integrate import SolverOptions
 from kneesim.model.knee import KneeModel, resolve_strengths
@@ -36,7 +37,6 @@ from kneesim.output.extension_sweep_results import (
     write_extension_case,
 )
 from kneesim.output.provenance import provenance
-from kneesim.runner import build_knee, solver_options
 from kneesim.study.grid import resolved_conditions
 from kneesim.study.hashing import case_hash, condition_hash, knee_fingerprint
 from kneesim.study.running import POLL_INTERVAL_S, ExecutionSettings, SweepReporter, SweepSummary

@@ -13,10 +13,10 @@ from pathlib import Path
 import numpy as np
 
 from kneesim.errors import KneesimUserError
-from kneesim.exercises.nervous_leg import NervousLegSettings
+from kneesim.exercises.base import build_knee, solver_options
+from kneesim.exercises.nervous_leg import NervousLegSettings, case_settings
 from kneesim.model.integrate import SolverOptions
 from kneesim.model.knee import KneeModel, resolve_strengths
-from kneesim.runner import build_knee, case_settings, solver_options
 from kneesim.study.hashing import case_hash, condition_hash, knee_fingerprint
 from kneesim.study.schema import ConditionSpec, SweepScenario
 

@@ -1,6 +1,6 @@
 """Sweep scenario schema: a run scenario plus a ``sweep:`` block describing the grid.
 
-A sweep file holds every key of a run scenario (:class:`kneesim.config.scenario.Scenario`,
+A sweep file holds every key of a run scenario (:data:`kneesim.exercises.registry.Scenario`,
 validated the same way, unknown keys rejected) and one more, ``sweep``, with the ligament
 conditions, the ligament models and how to execute. The excitation frequencies are the
 base scenario's ``excitation.frequencies_hz`` (default: thesis Table 6), so the amplitude
@@ -28,9 +28,10 @@ from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationEr
 
 from kneesim.analysis.modes import Linearisation
 from kneesim.analysis.resonance import DEFAULT_MIN_PROMINENCE
-from kneesim.config.scenario import Fraction, Output, Scenario
+from kneesim.config.scenario import Fraction, Output
 from kneesim.config.yaml_io import load_yaml_mapping, validation_error_to_user_error
 from kneesim.errors import KneesimUserError
+from kneesim.exercises.registry import Scenario, sweepable
 from kneesim.model.knee import FIBRE_NAMES, LIGAMENT_FIBRES
 
 LigamentModel = Literal["elastic", "viscoelastic"]
@@ -139,7 +140,7 @@ class SweepSpec(_Strict):
 
 
 #: Exercises a sweep can run (conditions x models; frequencies for the nervous leg).
-SWEEP_EXERCISES = ("nervous_leg", "knee_extension")
+SWEEP_EXERCISES = sweepable()
 
 
 class SweepScenario(Scenario):

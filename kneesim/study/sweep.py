@@ -27,6 +27,7 @@ import yaml
 from kneesim.analysis.resonance import METHOD as RESONANCE_METHOD
 from kneesim.analysis.resonance import find_resonances
 from kneesim.errors import KneesimUserError
+from kneesim.exercises.base import solver_options
 from kneesim.output.provenance import provenance
 from kneesim.output.sweep_results import (
     SweepLayout,
@@ -38,7 +39,6 @@ from kneesim.output.sweep_results import (
     write_cases,
     write_condition,
 )
-from kneesim.runner import solver_options
 from kneesim.study.extension_sweep import run_extension_sweep
 from kneesim.study.grid import CaseSpec, SweepGrid, build_grid
 from kneesim.study.running import (
