@@ -50,4 +50,4 @@ clean-cache:
 
 # Check the default knee against the calibration targets C1-C4 (a few minutes).
 calibration: $(STAMP)
-	$(BIN)/python -m kneesim.analysis.calibration results/calibration.json
+	$(BIN)/python -m kneesim.study.calibration results/calibration.json

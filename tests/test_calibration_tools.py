@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from kneesim.analysis.calibration import interior_peak
+from kneesim.study.calibration import interior_peak
 
 
 def test_parabola_vertex_between_grid_points():

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from kneesim.errors import KneesimUserError, SolverFailure
+from kneesim.exercises import knee_extension
 from kneesim.exercises.knee_extension import KneeExtensionSettings
 from kneesim.model.integrate import SolverOptions
 from kneesim.model.knee import FIBRE_NAMES, LIGAMENT_FIBRES
@@ -58,9 +59,9 @@ def test_sweep_runs_each_condition_like_a_single_run(swept, knee):
     path, summary = swept
     assert summary.n_cases == 2 and not summary.failed
     settings = KneeExtensionSettings(sample_interval_s=0.005)
-    task = worker.ExtensionTask(0, "", tuple(np.ones(10)), False, settings,
-                                SolverOptions(method="dopri5", rtol=1e-6, atol=1e-9))
-    direct = worker.run_extension(knee, task).result
+    task = worker.ExerciseTask("knee_extension", 0, "", tuple(np.ones(10)), False, settings,
+                               SolverOptions(method="dopri5", rtol=1e-6, atol=1e-9))
+    direct = worker.run_exercise_case(knee, task).result
     with h5py.File(summary.output) as f:
         case = f["extension_sweep/cases/case_0000"]  # intact, elastic
         np.testing.assert_array_equal(case["time"][:], direct.time_s)
@@ -102,14 +103,14 @@ def test_first_passage_by_hand():
 
 
 def test_a_failed_case_is_kept_apart(tmp_path, monkeypatch):
-    real = worker.run_knee_extension
+    real = knee_extension.run_knee_extension
 
     def fails_when_acl_deficient(model, *args):
         if model.strengths[0] < 1.0:
             raise SolverFailure("step size underflow (test)")
         return real(model, *args)
 
-    monkeypatch.setattr(worker, "run_knee_extension", fails_when_acl_deficient)
+    monkeypatch.setattr(knee_extension, "run_knee_extension", fails_when_acl_deficient)
     summary = run_file(sweep_file(tmp_path))
     assert summary.failed and summary.n_failed == 1
     assert "step size underflow" in summary.failures[0]["message"]

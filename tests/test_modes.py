@@ -10,10 +10,9 @@ from kneesim.analysis.modes import (
     linearised_jacobian,
     loading_branch_data,
     modes_from_jacobian,
-    nervous_leg_modes,
     rest_state,
 )
-from kneesim.exercises.nervous_leg import NervousLegSettings, nervous_leg_model
+from kneesim.exercises.nervous_leg import NervousLegSettings, nervous_leg_model, nervous_leg_modes
 from kneesim.exercises.seated import solve_seated_equilibrium
 from kneesim.model.assemble import initial_state
 from kneesim.model.integrate import SolverOptions, integrate

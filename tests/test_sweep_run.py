@@ -14,8 +14,8 @@ import pytest
 import typer
 from typer.testing import CliRunner
 
-from kneesim import cli_study
 from kneesim.cli import app
+from kneesim.cli import study as cli_study
 from kneesim.errors import SolverFailure
 from kneesim.output.sweep_results import read_sweep
 from kneesim.study import worker

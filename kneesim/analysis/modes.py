@@ -53,11 +53,8 @@ from typing import Literal
 
 import numpy as np
 
-from kneesim.exercises.nervous_leg import NervousLegSettings, nervous_leg_model
-from kneesim.exercises.seated import SeatedEquilibrium
-from kneesim.model.assemble import AssembledModel, initial_state
+from kneesim.model.assemble import AssembledModel
 from kneesim.model.kernel import KernelData, Scratch, rhs
-from kneesim.model.knee import KneeModel
 
 Linearisation = Literal["flat", "loading", "describing"]
 LINEARISATIONS: tuple[str, ...] = ("flat", "loading", "describing")
@@ -65,8 +62,6 @@ LINEARISATIONS: tuple[str, ...] = ("flat", "loading", "describing")
 #: Central-difference step relative to ``max(|y_j|, 1)`` [-]: the cube root of the machine
 #: epsilon balances truncation (O(h^2)) and round-off (O(eps/h)) errors.
 CENTRAL_DIFFERENCE_STEP = float(np.finfo(np.float64).eps ** (1.0 / 3.0))
-#: Excitation frequency given to the (undriven) model [Hz]; irrelevant at zero amplitude.
-UNDRIVEN_FREQUENCY_HZ = 1.0
 #: Newton iterations allowed when moving to the viscoelastic rest state [-].
 REST_NEWTON_ITERATIONS = 20
 #: Acceleration residual accepted as rest [rad/s^2] (gravity gives ~1e2 on the femur).
@@ -235,22 +230,17 @@ def modes_from_jacobian(jac: np.ndarray, names: tuple[str, ...]) -> tuple[Mode, 
     return tuple(sorted(modes, key=lambda m: m.natural_frequency_hz))
 
 
-def nervous_leg_modes(
-    knee: KneeModel, strengths: np.ndarray, viscoelastic: bool,
-    equilibrium: SeatedEquilibrium, linearisation: Linearisation = "describing",
+def modal_analysis(
+    model: AssembledModel, start: np.ndarray, linearisation: Linearisation = "describing",
 ) -> ModalAnalysis:  # fmt: skip
-    """Modes of the nervous-leg model of ``knee`` about its rest state.
+    """Modes of an assembled model about the rest state nearest ``start``.
 
     Parameters
     ----------
-    knee : KneeModel
-        The knee.
-    strengths : ndarray, shape (10,)
-        Fibre strength fractions [-].
-    viscoelastic : bool
-        Ligament model.
-    equilibrium : SeatedEquilibrium
-        Seated equilibrium of this knee and condition (fixes the pins).
+    model : AssembledModel
+        The model, its drive at rest (zero amplitude).
+    start : ndarray, shape (2 nq,)
+        The state the rest state is sought from (an equilibrium at rest) [rad, rad/s].
     linearisation : {"flat", "loading", "describing"}
         How the clipped viscoelastic factor is linearised (see the module docstring).
 
@@ -258,10 +248,7 @@ def nervous_leg_modes(
     -------
     ModalAnalysis
     """
-    settings = NervousLegSettings(frequency_hz=UNDRIVEN_FREQUENCY_HZ, amplitude_m=0.0)
-    model = nervous_leg_model(knee, strengths, viscoelastic, equilibrium, settings)
-    start = initial_state(model, {"femur": equilibrium.femur_pose,
-                                  "tibia": equilibrium.tibia_pose})  # fmt: skip
+    viscoelastic = model.viscoelastic
     y0, residual = rest_state(model, start)
     jac = linearised_jacobian(model, y0, linearisation)
     names = model.layout.names

@@ -18,6 +18,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
+from kneesim.analysis.modes import Linearisation, ModalAnalysis, modal_analysis
 from kneesim.analysis.steady_state import SteadyStateTracker, first_harmonic, half_peak_to_peak
 from kneesim.config.scenario import Excitation, ScenarioBase, SteadyState
 from kneesim.errors import KneesimUserError
@@ -33,6 +34,11 @@ from kneesim.output.results import write_frequency_response, write_nervous_leg_c
 
 #: Table 6 of the thesis: A f^2 is constant, 0.025 m x (5 Hz)^2 = 0.625 m Hz^2.
 TABLE6_AMPLITUDE_CONSTANT_M_HZ2 = 0.625
+
+
+#: Excitation frequency given to the undriven model of the modes [Hz]; irrelevant at zero
+#: amplitude.
+UNDRIVEN_FREQUENCY_HZ = 1.0
 
 
 def table6_amplitude_m(frequency_hz: float) -> float:
@@ -170,6 +176,32 @@ def _last_change(tracker: SteadyStateTracker) -> float:
     if len(a) < 2:
         return float("nan")
     return abs(a[-1] - a[-2]) / max(abs(a[-1]), np.finfo(float).tiny)
+
+
+def nervous_leg_modes(
+    knee: KneeModel, strengths: np.ndarray, viscoelastic: bool,
+    equilibrium: SeatedEquilibrium, linearisation: Linearisation = "describing",
+) -> ModalAnalysis:  # fmt: skip
+    """Modes of the nervous-leg model of ``knee`` about its rest state.
+
+    Parameters
+    ----------
+    knee : KneeModel
+        The knee.
+    strengths : ndarray, shape (10,)
+        Fibre strength fractions [-].
+    viscoelastic : bool
+        Ligament model.
+    equilibrium : SeatedEquilibrium
+        Seated equilibrium of this knee and condition (fixes the pins).
+    linearisation : {"flat", "loading", "describing"}
+        How the clipped viscoelastic factor is linearised (:mod:`kneesim.analysis.modes`).
+    """
+    settings = NervousLegSettings(frequency_hz=UNDRIVEN_FREQUENCY_HZ, amplitude_m=0.0)
+    model = nervous_leg_model(knee, strengths, viscoelastic, equilibrium, settings)
+    start = initial_state(model, {"femur": equilibrium.femur_pose,
+                                  "tibia": equilibrium.tibia_pose})  # fmt: skip
+    return modal_analysis(model, start, linearisation)
 
 
 def case_settings(scenario: ScenarioBase, index: int) -> NervousLegSettings:

@@ -35,12 +35,13 @@ import os
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import h5py
 import numpy as np
 import yaml
 
-from kneesim.analysis.modes import LINEARISATIONS
+from kneesim.analysis.modes import LINEARISATIONS, ModalAnalysis
 from kneesim.errors import KneesimUserError
 from kneesim.model.knee import FIBRE_NAMES
 from kneesim.output.hdf5 import (
@@ -54,9 +55,12 @@ from kneesim.output.hdf5 import (
     write_scale,
 )
 from kneesim.output.results import write_equilibrium, write_header
-from kneesim.study.worker import HISTORY_UNITS, CaseRecord, ConditionRecord
+
+if TYPE_CHECKING:  # what a condition record holds; the exercises sit above this module
+    from kneesim.exercises.seated import SeatedEquilibrium
 
 SWEEP_FORMAT = "kneesim-sweep"
+STATUS_OK, STATUS_FAILED = "ok", "failed"
 STATUS_CODES = {"pending": 0, "ok": 1, "failed": 2}
 STATUS_NAMES = {v: k for k, v in STATUS_CODES.items()}
 #: Modes stored per condition and model: 2 nq eigenvalues at most (nq = 2 bone rotations).
@@ -89,6 +93,66 @@ GRID_VARIABLES = (
     ("peak_contact_force_n", "peak_contact_force", "N", "largest contact force, whole run"),
     ("wall_time_s", "wall_time", "s", "wall time of the case"),
 )  # fmt: skip
+
+
+#: History datasets of a case (path in the case group, units, description); the layout of
+#: single-run case groups, so the nervous leg's time-response plot reads them.
+HISTORY_UNITS = {
+    "time": ("s", "sample times"),
+    "generalized_coordinates": ("rad", "bone rotations"),
+    "generalized_velocities": ("rad/s", "bone angular velocities"),
+    "pose/femur": ("m, m, rad", "CoM X, Y and angle theta"),
+    "pose/tibia": ("m, m, rad", "CoM X, Y and angle theta"),
+    "ankle/position": ("m", "driven ankle pin"),
+    "ankle/reaction": ("N", "force of the ankle pin on the tibia"),
+    "hip/reaction": ("N", "force of the hip pin on the femur"),
+    "fibres/force": ("N", "fibre force, Table 4 order"),
+    "fibres/strain_rate": ("1/s", "fibre strain rate"),
+    "fibres/alpha": ("1", "viscoelastic factor"),
+    "contact/tibiofemoral/force": ("N", "contact force on the femur"),
+    "contact/tibiofemoral/area": ("m^2", "overlap area"),
+}
+
+
+@dataclass
+class ConditionRecord:
+    """What a condition task produced."""
+
+    hash: str
+    status: str
+    message: str
+    equilibrium: SeatedEquilibrium | None
+    modes: dict[str, ModalAnalysis] = field(default_factory=dict)  # "model/linearisation"
+    wall_time_s: float = 0.0
+    condition_index: int = -1
+
+
+@dataclass
+class CaseRecord:
+    """Summary (and optional histories) of one case; what the sweep file stores."""
+
+    hash: str
+    status: str
+    message: str
+    frequency_hz: float
+    amplitude_m: float
+    viscoelastic: bool
+    steady_state_reached: bool = False
+    relative_amplitude: float = float("nan")
+    harmonic_relative_amplitude: float = float("nan")
+    harmonic_phase_rad: float = float("nan")
+    t_reached_s: float = 0.0
+    wall_time_s: float = 0.0
+    n_rhs: int = 0
+    n_accepted: int = 0
+    n_rejected: int = 0
+    peak_contact_force_n: float = float("nan")
+    alpha_clipped_fraction: float = float("nan")
+    peak_fibre_force_n: np.ndarray = field(default_factory=lambda: np.full(10, np.nan))
+    period_amplitudes_m: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    histories: dict[str, np.ndarray] | None = None
+    worker: str = ""
+    index: int = -1
 
 
 def history_path(path: Path, case_hash: str) -> Path:

@@ -36,9 +36,8 @@ from typing import Any, Protocol
 from kneesim.errors import KneesimUserError
 from kneesim.model.knee import KneeModel
 from kneesim.study import worker
-from kneesim.study.worker import CaseTask, ConditionTask, ExtensionTask
+from kneesim.study.worker import SweepTask as Task
 
-Task = ConditionTask | CaseTask | ExtensionTask
 #: Loopback address a local Dask cluster binds to (never another interface).
 LOOPBACK = "127.0.0.1"
 #: Seconds allowed to connect to a Dask scheduler (a refused connection is retried until
@@ -70,13 +69,7 @@ def default_workers() -> int:
 
 def failed_record(task: Task, message: str):
     """The record of a task whose worker did not return it."""
-    if isinstance(task, ConditionTask):
-        return worker.ConditionRecord(task.hash, worker.STATUS_FAILED, message, None,
-                                      condition_index=task.condition_index)  # fmt: skip
-    if isinstance(task, worker.ExtensionTask):
-        return worker.ExtensionRecord(task.hash, worker.STATUS_FAILED, message,
-                                      index=task.index)  # fmt: skip
-    return worker.failed_case(task, message)
+    return task.failed(message)
 
 
 class InProcessExecutor:

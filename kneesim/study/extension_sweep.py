@@ -22,9 +22,8 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from kneesim.errors import KneesimUserError
 from kneesim.exercises.base import build_knee, solver_options
-from kneesim.exercises.knee_extension import extension_settings_from_block
+from kneesim.exercises.registry import get_exercise
 from kneesim.model.integrate import SolverOptions
 from kneesim.model.knee import KneeModel, resolve_strengths
 from kneesim.output.extension_sweep_results import (
@@ -38,17 +37,17 @@ from kneesim.output.extension_sweep_results import (
 )
 from kneesim.output.provenance import provenance
 from kneesim.study.grid import resolved_conditions
-from kneesim.study.hashing import case_hash, condition_hash, knee_fingerprint
+from kneesim.study.hashing import case_hash, knee_fingerprint, strengths_hash
 from kneesim.study.running import POLL_INTERVAL_S, ExecutionSettings, SweepReporter, SweepSummary
 from kneesim.study.schema import SweepScenario
-from kneesim.study.worker import STATUS_FAILED, STATUS_OK, ExtensionTask
+from kneesim.study.worker import STATUS_FAILED, STATUS_OK, ExerciseTask
 
 
 @dataclass(frozen=True)
 class ExtensionCase:
     """One case: a condition under one ligament model."""
 
-    task: ExtensionTask
+    task: ExerciseTask
     case_id: str
     condition_index: int
     model_index: int
@@ -69,14 +68,12 @@ class ExtensionGrid:
 
 
 def extension_grid(scenario: SweepScenario, source: str) -> ExtensionGrid:
-    """Conditions x models of an extension sweep (builds the knee once)."""
+    """Conditions x models of a case-by-case sweep (builds the knee once)."""
     base = scenario.base_scenario()
+    exercise = get_exercise(base.exercise, source)
     knee, parameters_yaml = build_knee(base, Path(source))
-    if not knee.has_patella or knee.quadriceps is None:
-        raise KneesimUserError("knee_extension needs a parameter set with patella, "
-                               "patellar_tendon and quadriceps sections", source=source,
-                               key="parameters.file")  # fmt: skip
-    settings = extension_settings_from_block(base.knee_extension, source)
+    settings = exercise.settings(base, source)
+    exercise.check_knee(knee, source)
     fingerprint = knee_fingerprint(knee, parameters_yaml)
     models = tuple(scenario.sweep.models)
     options = {model: solver_options(base, model) for model in models}
@@ -85,12 +82,13 @@ def extension_grid(scenario: SweepScenario, source: str) -> ExtensionGrid:
         strengths = tuple(float(s) for s in resolve_strengths(dict(spec.deficiencies), source))
         labels.append(spec.label)
         strengths_of.append(strengths)
-        digest = condition_hash(fingerprint, strengths, settings.start_flexion_rad)
+        digest = strengths_hash(fingerprint, strengths)
         for m, model in enumerate(models):
             index = len(cases)
             # whole runs are stored, hence save_histories=True in the hash
-            task = ExtensionTask(
-                index=index, hash=case_hash(digest, model, settings, options[model], True),
+            task = ExerciseTask(
+                exercise=scenario.exercise, index=index,
+                hash=case_hash(digest, model, settings, options[model], True),
                 strengths=strengths, viscoelastic=model == "viscoelastic", settings=settings,
                 options=options[model],
             )  # fmt: skip
@@ -99,13 +97,19 @@ def extension_grid(scenario: SweepScenario, source: str) -> ExtensionGrid:
                          options, tuple(cases))  # fmt: skip
 
 
+def case_grid_shape(scenario: SweepScenario, source: str) -> tuple[str, int]:
+    """``kneesim validate``'s description of the grid, and its number of cases."""
+    grid = extension_grid(scenario, source)
+    return f"{len(grid.labels)} conditions x {len(grid.models)} models", len(grid.cases)
+
+
 def _header(scenario: SweepScenario, grid: ExtensionGrid) -> dict:
     solver = {}
     for model, opts in grid.options.items():
         solver.update({f"{model}_integrator": opts.method, f"{model}_rtol": opts.rtol,
                        f"{model}_atol": opts.atol})  # fmt: skip
     return {
-        "exercise": "knee_extension",
+        "exercise": scenario.exercise,
         "scenario_yaml": yaml.safe_dump(scenario.model_dump(mode="json"), sort_keys=False),
         "parameters_yaml": grid.parameters_yaml, "provenance": provenance(), "solver": solver,
     }  # fmt: skip

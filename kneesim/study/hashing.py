@@ -16,10 +16,10 @@ import dataclasses
 import hashlib
 import json
 from collections.abc import Sequence
+from typing import Any
 
 import kneesim
 from kneesim._cache import package_digest
-from kneesim.exercises.nervous_leg import NervousLegSettings
 from kneesim.model.integrate import SolverOptions
 from kneesim.model.knee import KneeModel
 
@@ -57,8 +57,16 @@ def condition_hash(knee_hash: str, strengths: Sequence[float], flexion_rad: floa
     })  # fmt: skip
 
 
+def strengths_hash(knee_hash: str, strengths: Sequence[float]) -> str:
+    """Hash of a knee under a ligament condition (a case's settings are hashed with it)."""
+    return _digest({
+        "kneesim_version": kneesim.__version__, "code": package_digest(),
+        "record": CASE_RECORD_VERSION, "knee": knee_hash, "strengths": _floats(strengths),
+    })  # fmt: skip
+
+
 def case_hash(
-    condition: str, model: str, settings: NervousLegSettings, options: SolverOptions,
+    condition: str, model: str, settings: Any, options: SolverOptions,
     save_histories: bool,
 ) -> str:  # fmt: skip
     """Hash of one case's resolved inputs (see the module docstring)."""

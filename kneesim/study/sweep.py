@@ -11,8 +11,9 @@ Flow (no maths, no printing; a reporter displays progress):
 5. write every finished case as it arrives (cases arriving together share one write);
 6. analyse: resonance peaks per condition and model, the modes table; final status.
 
-A knee-extension sweep (``exercise: knee_extension``) is run by
-:mod:`kneesim.study.extension_sweep` instead.
+That is the ``frequency_response`` engine; exercises swept case by case (``sweep_engine =
+"cases"``, e.g. the knee extension) run on :mod:`kneesim.study.extension_sweep`.
+:func:`run_sweep` picks the engine the scenario's exercise declares.
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ from kneesim.analysis.resonance import METHOD as RESONANCE_METHOD
 from kneesim.analysis.resonance import find_resonances
 from kneesim.errors import KneesimUserError
 from kneesim.exercises.base import solver_options
+from kneesim.exercises.registry import get_exercise
 from kneesim.output.provenance import provenance
 from kneesim.output.sweep_results import (
     SweepLayout,
@@ -39,7 +41,7 @@ from kneesim.output.sweep_results import (
     write_cases,
     write_condition,
 )
-from kneesim.study.extension_sweep import run_extension_sweep
+from kneesim.study.extension_sweep import case_grid_shape, run_extension_sweep
 from kneesim.study.grid import CaseSpec, SweepGrid, build_grid
 from kneesim.study.running import (
     POLL_INTERVAL_S,
@@ -171,8 +173,14 @@ def run_sweep(
     """
     reporter = reporter or SilentSweepReporter()
     execution = execution or ExecutionSettings()
-    if scenario.exercise == "knee_extension":
-        return run_extension_sweep(scenario, source, output, execution, reporter, resume)
+    run, _ = ENGINES[get_exercise(scenario.exercise, str(source)).sweep_engine]
+    return run(scenario, source, output, execution, reporter, resume)
+
+
+def run_frequency_sweep(scenario: SweepScenario, source: Path | str, output: Path | None,
+                        execution: ExecutionSettings, reporter: SweepReporter,
+                        resume: bool = False) -> SweepSummary:  # fmt: skip
+    """The nervous-leg engine: conditions x models x frequencies (see the module docstring)."""
     start = time.perf_counter()
     grid = build_grid(scenario, source)
     out = Path(output) if output is not None else Path(scenario.output.path)
@@ -270,3 +278,23 @@ def _analyse(run: _SweepRun, scenario: SweepScenario, out: Path, executor: str,
         conditions=tuple(c.label for c in grid.conditions), models=grid.models,
         linearisation=primary,
     )
+
+
+def frequency_grid_shape(scenario: SweepScenario, source: str) -> tuple[str, int]:
+    """``kneesim validate``'s description of the grid, and its number of cases."""
+    grid = build_grid(scenario, source)
+    return (f"{len(grid.conditions)} conditions x {len(grid.models)} models x "
+            f"{len(grid.frequencies_hz)} frequencies", len(grid.cases))  # fmt: skip
+
+
+#: The sweep engines by the ``sweep_engine`` an exercise declares: how to run a sweep and
+#: how to describe its grid.
+ENGINES = {
+    "frequency_response": (run_frequency_sweep, frequency_grid_shape),
+    "cases": (run_extension_sweep, case_grid_shape),
+}
+
+
+def sweep_shape(scenario: SweepScenario, source: str) -> tuple[str, int]:
+    """The grid of a sweep (resolved; nothing runs): its description and number of cases."""
+    return ENGINES[get_exercise(scenario.exercise, source).sweep_engine][1](scenario, source)

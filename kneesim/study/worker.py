@@ -15,24 +15,20 @@ from __future__ import annotations
 import os
 import socket
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from typing import Any, Protocol
 
 import numpy as np
 
-from kneesim.analysis.modes import LINEARISATIONS, ModalAnalysis, nervous_leg_modes
-from kneesim.exercises.knee_extension import (
-    KneeExtensionResult,
-    KneeExtensionSettings,
-    knee_extension_model,
-    run_knee_extension,
-    solve_extension_equilibrium,
-)
+from kneesim.analysis.modes import LINEARISATIONS, ModalAnalysis
 from kneesim.exercises.nervous_leg import (
     NervousLegResult,
     NervousLegSettings,
     nervous_leg_model,
+    nervous_leg_modes,
     run_nervous_leg,
 )
+from kneesim.exercises.registry import get_exercise
 from kneesim.exercises.seated import SeatedEquilibrium, solve_seated_equilibrium
 from kneesim.model.assemble import BODY_ORDER, Fixed, assemble
 from kneesim.model.integrate import INTEGRATORS, SolverOptions, integrate
@@ -47,28 +43,26 @@ from kneesim.model.kernel import (
 )
 from kneesim.model.knee import KneeModel
 from kneesim.model.record import record_details
+from kneesim.output.sweep_results import (
+    HISTORY_UNITS,
+    STATUS_FAILED,
+    STATUS_OK,
+    CaseRecord,
+    ConditionRecord,
+)
 
-STATUS_OK, STATUS_FAILED = "ok", "failed"
-
-#: History datasets of a case (path in the case group, units, description); the layout of
-#: single-run case groups, so ``kneesim.output.plots.plot_time_response`` reads them.
-HISTORY_UNITS = {
-    "time": ("s", "sample times"),
-    "generalized_coordinates": ("rad", "bone rotations"),
-    "generalized_velocities": ("rad/s", "bone angular velocities"),
-    "pose/femur": ("m, m, rad", "CoM X, Y and angle theta"),
-    "pose/tibia": ("m, m, rad", "CoM X, Y and angle theta"),
-    "ankle/position": ("m", "driven ankle pin"),
-    "ankle/reaction": ("N", "force of the ankle pin on the tibia"),
-    "hip/reaction": ("N", "force of the hip pin on the femur"),
-    "fibres/force": ("N", "fibre force, Table 4 order"),
-    "fibres/strain_rate": ("1/s", "fibre strain rate"),
-    "fibres/alpha": ("1", "viscoelastic factor"),
-    "contact/tibiofemoral/force": ("N", "contact force on the femur"),
-    "contact/tibiofemoral/area": ("m^2", "overlap area"),
-}
+__all__ = ["HISTORY_UNITS", "STATUS_FAILED", "STATUS_OK", "CaseRecord", "ConditionRecord"]
 
 _WORKER_KNEE: KneeModel | None = None
+
+
+class SweepTask(Protocol):
+    """What an executor runs: a picklable task that makes its own record."""
+
+    hash: str
+
+    def run(self, knee: KneeModel) -> Any: ...
+    def failed(self, message: str) -> Any: ...
 
 
 @dataclass(frozen=True)
@@ -82,18 +76,12 @@ class ConditionTask:
     models: tuple[str, ...]
     modes: bool
 
+    def run(self, knee: KneeModel) -> ConditionRecord:
+        return solve_condition(knee, self)
 
-@dataclass
-class ConditionRecord:
-    """What a condition task produced."""
-
-    hash: str
-    status: str
-    message: str
-    equilibrium: SeatedEquilibrium | None
-    modes: dict[str, ModalAnalysis] = field(default_factory=dict)  # "model/linearisation"
-    wall_time_s: float = 0.0
-    condition_index: int = -1
+    def failed(self, message: str) -> ConditionRecord:
+        return ConditionRecord(self.hash, STATUS_FAILED, message, None,
+                               condition_index=self.condition_index)  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -109,55 +97,41 @@ class CaseTask:
     save_histories: bool
     equilibrium: SeatedEquilibrium
 
+    def run(self, knee: KneeModel) -> CaseRecord:
+        return run_case(knee, self)
 
-@dataclass
-class CaseRecord:
-    """Summary (and optional histories) of one case; what the sweep file stores."""
-
-    hash: str
-    status: str
-    message: str
-    frequency_hz: float
-    amplitude_m: float
-    viscoelastic: bool
-    steady_state_reached: bool = False
-    relative_amplitude: float = float("nan")
-    harmonic_relative_amplitude: float = float("nan")
-    harmonic_phase_rad: float = float("nan")
-    t_reached_s: float = 0.0
-    wall_time_s: float = 0.0
-    n_rhs: int = 0
-    n_accepted: int = 0
-    n_rejected: int = 0
-    peak_contact_force_n: float = float("nan")
-    alpha_clipped_fraction: float = float("nan")
-    peak_fibre_force_n: np.ndarray = field(default_factory=lambda: np.full(10, np.nan))
-    period_amplitudes_m: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    histories: dict[str, np.ndarray] | None = None
-    worker: str = ""
-    index: int = -1
+    def failed(self, message: str) -> CaseRecord:
+        return failed_case(self, message)
 
 
 @dataclass(frozen=True)
-class ExtensionTask:
-    """One knee-extension run (its starting equilibrium is solved in the worker)."""
+class ExerciseTask:
+    """One case of an exercise swept case by case: one ``solve`` of the registered exercise
+    (its starting equilibrium is solved in the worker)."""
 
+    exercise: str
     index: int
     hash: str
     strengths: tuple[float, ...]
     viscoelastic: bool
-    settings: KneeExtensionSettings
+    settings: Any
     options: SolverOptions
+
+    def run(self, knee: KneeModel) -> ExerciseRecord:
+        return run_exercise_case(knee, self)
+
+    def failed(self, message: str) -> ExerciseRecord:
+        return ExerciseRecord(self.hash, STATUS_FAILED, message, index=self.index)
 
 
 @dataclass
-class ExtensionRecord:
-    """What an extension task produced: the whole result (None if it failed to start)."""
+class ExerciseRecord:
+    """What an exercise task produced: the whole result (None if it failed to start)."""
 
     hash: str
     status: str
     message: str
-    result: KneeExtensionResult | None = None
+    result: Any = None
     wall_time_s: float = 0.0
     worker: str = ""
     index: int = -1
@@ -190,33 +164,29 @@ def init_worker(knee: KneeModel) -> None:
     warm_up(knee)
 
 
-def run_task_in_worker(task: ConditionTask | CaseTask | ExtensionTask):
+def run_task_in_worker(task: SweepTask):
     """:func:`run_task` with the knee given to :func:`init_worker`."""
     if _WORKER_KNEE is None:
         raise RuntimeError("worker not initialised: call init_worker(knee) first")
     return run_task(_WORKER_KNEE, task)
 
 
-def run_task(knee: KneeModel, task: ConditionTask | CaseTask | ExtensionTask):
-    """Run a condition, case or extension task; any exception becomes a failed record."""
-    if isinstance(task, ConditionTask):
-        return solve_condition(knee, task)
-    if isinstance(task, ExtensionTask):
-        return run_extension(knee, task)
-    return run_case(knee, task)
+def run_task(knee: KneeModel, task: SweepTask):
+    """Run a task; its own failures come back as failed records."""
+    return task.run(knee)
 
 
-def run_extension(knee: KneeModel, task: ExtensionTask) -> ExtensionRecord:
-    """Starting equilibrium and the extension run; a failure is recorded, never raised."""
+def run_exercise_case(knee: KneeModel, task: ExerciseTask) -> ExerciseRecord:
+    """One ``solve`` of the task's exercise; a failure is recorded, never raised."""
     start = time.perf_counter()
-    strengths = np.asarray(task.strengths)
+    exercise = get_exercise(task.exercise)
     try:
-        eq = solve_extension_equilibrium(knee, strengths, task.settings)
-        model = knee_extension_model(knee, strengths, task.viscoelastic, eq, task.settings)
-        result = run_knee_extension(model, eq, task.settings, task.options)
-        record = ExtensionRecord(task.hash, result.status, result.message, result)
+        result = exercise.solve(knee, np.asarray(task.strengths), task.viscoelastic,
+                                task.settings, task.options)  # fmt: skip
+        record = ExerciseRecord(task.hash, exercise.status(result),
+                                getattr(result, "message", ""), result)  # fmt: skip
     except Exception as exc:  # noqa: BLE001 - isolation: recorded, the sweep goes on
-        record = ExtensionRecord(task.hash, STATUS_FAILED, f"{type(exc).__name__}: {exc}")
+        record = ExerciseRecord(task.hash, STATUS_FAILED, f"{type(exc).__name__}: {exc}")
     record.wall_time_s = time.perf_counter() - start
     record.worker = worker_name()
     record.index = task.index

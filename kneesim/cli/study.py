@@ -1,4 +1,4 @@
-"""Study commands (sweep, modes, compare); registered on ``kneesim.cli.app``.
+"""Study commands (sweep, modes, compare); registered on :data:`kneesim.cli.app.app`.
 
 Commands parse options and delegate to :mod:`kneesim.study`; this module only displays.
 ``exit_if_sweep`` lets ``kneesim run`` hand sweep scenarios over to the code here;
@@ -16,10 +16,9 @@ from typing import Annotated
 import typer
 from rich.table import Table
 
-from kneesim.cli import app, console, err_console, fail_usage
+from kneesim.cli.app import EXIT_FAILED, app, console, err_console, fail_usage
 from kneesim.errors import KneesimUserError
 
-EXIT_FAILED = 1
 #: Seconds between progress lines when stderr is not a terminal.
 PLAIN_PROGRESS_INTERVAL_S = 10.0
 #: Rows of differences printed by ``kneesim compare`` before "... and N more".
@@ -280,7 +279,8 @@ def modes(
         "(see kneesim.analysis.modes)")] = None,
 ) -> None:  # fmt: skip
     """Natural frequencies and damping ratios of the linearised model, per condition."""
-    from kneesim.analysis.modes import LINEARISATIONS, nervous_leg_modes
+    from kneesim.analysis.modes import LINEARISATIONS
+    from kneesim.exercises.nervous_leg import nervous_leg_modes
     from kneesim.exercises.seated import solve_seated_equilibrium
     from kneesim.study.grid import build_grid
 

@@ -6,7 +6,7 @@ C2 ACL at 10 %: peak of the viscoelastic relative amplitude in 5-40 Hz at 37 Hz 
 C3 ACL at 5 %: peak at about 32 Hz (+-2 Hz) and higher than at 10 %;
 C4 intact: no resonance peak in 5-40 Hz.
 
-Run with ``python -m kneesim.analysis.calibration [OUT.json]`` (``make calibration``).
+Run with ``python -m kneesim.study.calibration [OUT.json]`` (``make calibration``).
 A peak is an interior maximum of the relative amplitude on the frequency grid, located
 between grid points by a parabola through the maximum and its neighbours.
 """

@@ -1,4 +1,5 @@
-"""kneesim command line: parse options, call the runner, report. No physics here."""
+"""Run commands (run, validate, schema, plot, fit-viscoelastic): parse options, delegate to
+the runner, report. No physics here."""
 
 from __future__ import annotations
 
@@ -9,27 +10,9 @@ from typing import Annotated
 
 import typer
 import yaml
-from rich.console import Console
 
+from kneesim.cli.app import EXIT_FAILED, app, console, err_console, fail_usage
 from kneesim.errors import KneesimUserError
-
-app = typer.Typer(
-    name="kneesim",
-    help="Two-dimensional dynamic knee model with viscoelastic ligaments (after Granados 2015).",
-    no_args_is_help=True,
-    add_completion=False,
-    pretty_exceptions_enable=False,
-)
-console = Console(soft_wrap=True)
-err_console = Console(stderr=True, soft_wrap=True)
-
-EXIT_FAILED, EXIT_USAGE = 1, 2
-
-
-def fail_usage(exc: Exception) -> None:
-    """One clear line on stderr and exit code 2 (user mistakes never show a traceback)."""
-    err_console.print(f"[bold red]error:[/] {exc}", highlight=False, soft_wrap=True)
-    raise typer.Exit(EXIT_USAGE)
 
 
 class ConsoleReporter:
@@ -87,9 +70,10 @@ def run(
     output: Annotated[Path | None, typer.Option("-o", "--output", help="HDF5 output")] = None,
 ) -> None:
     """Run a scenario (a single run or a sweep) and write an HDF5 result."""
+    from kneesim.cli.study import exit_if_sweep
     from kneesim.runner import run_scenario
 
-    cli_study.exit_if_sweep(scenario, output)
+    exit_if_sweep(scenario, output)
     reporter = ConsoleReporter(sys.stderr.isatty())
     try:
         summary = run_scenario(scenario, output, reporter)
@@ -131,23 +115,16 @@ def validate(scenario: Annotated[Path, typer.Argument(help="scenario YAML file")
 
 def _validate_sweep(scenario: Path) -> None:
     """``kneesim validate`` of a sweep file: the grid is resolved, nothing runs."""
-    from kneesim.study.extension_sweep import extension_grid
-    from kneesim.study.grid import build_grid
     from kneesim.study.schema import load_sweep_scenario
+    from kneesim.study.sweep import sweep_shape
 
     try:
         sweep, _ = load_sweep_scenario(scenario)
-        if sweep.exercise == "knee_extension":
-            grid = extension_grid(sweep, str(scenario))
-            shape = f"{len(grid.labels)} conditions x {len(grid.models)} models"
-        else:
-            grid = build_grid(sweep, scenario)
-            shape = (f"{len(grid.conditions)} conditions x {len(grid.models)} models x "
-                     f"{len(grid.frequencies_hz)} frequencies")  # fmt: skip
+        shape, n_cases = sweep_shape(sweep, str(scenario))
     except KneesimUserError as exc:
         fail_usage(exc)
-    console.print(f"{scenario}: ok (sweep of {sweep.exercise}: {shape} = {len(grid.cases)} "
-                  "cases)", highlight=False)  # fmt: skip
+    console.print(f"{scenario}: ok (sweep of {sweep.exercise}: {shape} = {n_cases} cases)",
+                  highlight=False)  # fmt: skip
 
 
 @app.command()
@@ -233,11 +210,3 @@ def _split_fibres(curves: Path, ligament: str, result: Path | None, output: Path
     target = output or curves.with_name(f"{curves.stem}_{ligament}_fibres.csv")
     write_fibre_curves(target, rows, ligament, factors, str(result))
     console.print(f"wrote {target}", highlight=False)
-
-
-def main() -> None:  # pragma: no cover - console-script entry
-    app()
-
-
-# Study commands (sweep, modes, compare) live in their own module and register on `app`.
-from kneesim import cli_study  # noqa: E402,F401
