@@ -13,7 +13,6 @@ fractions may be written as ``0.05`` or ``"5%"``.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from pathlib import Path
 from typing import Annotated, Any, Literal
 
 from pydantic import (
@@ -28,7 +27,6 @@ from pydantic import (
 
 from kneesim.anatomy import FIBRE_NAMES, LIGAMENT_FIBRES
 from kneesim.config.yaml_io import validation_error_to_user_error
-from kneesim.errors import KneesimUserError
 
 #: Table 6 of the thesis: A f^2 = 0.625 m Hz^2, i.e. a constant acceleration amplitude
 #: A (2 pi f)^2 = 24.67 m/s^2.
@@ -137,10 +135,20 @@ class Knee(_Strict):
 
 
 class Parameters(_Strict):
+    set: str | None = Field(
+        None, description="name of a shipped parameter set (kneesim parameter-sets lists "
+        "them); default: the default set; not together with file",
+    )  # fmt: skip
     file: str | None = Field(None, description="parameter-set YAML, relative to the scenario")
     overrides: dict[str, Any] = Field(
         default_factory=dict, description="dotted-key overrides, e.g. contact.coarse_points: 512"
     )
+
+    @model_validator(mode="after")
+    def _one_source(self) -> Parameters:
+        if self.set is not None and self.file is not None:
+            raise ValueError("give either set (a shipped parameter set) or file, not both")
+        return self
 
 
 class Output(_Strict):
@@ -210,17 +218,3 @@ def validate_scenario(model: type[ScenarioBase], raw: dict[str, Any], source: st
         return model.model_validate(raw)
     except ValidationError as exc:
         raise validation_error_to_user_error(exc, source) from None
-
-
-def resolve_parameter_file(scenario: ScenarioBase, scenario_path: Path) -> Path | None:
-    """Parameter file path, relative to the scenario's folder; checked to exist."""
-    if scenario.parameters.file is None:
-        return None
-    p = Path(scenario.parameters.file)
-    p = p if p.is_absolute() else Path(scenario_path).parent / p
-    if not p.is_file():
-        raise KneesimUserError(
-            f"parameter file {p} not found; give a path relative to the scenario file",
-            source=str(scenario_path), key="parameters.file",
-        )  # fmt: skip
-    return p

@@ -36,13 +36,13 @@ import numpy as np
 import yaml
 from pydantic import BaseModel
 
-from kneesim.config.scenario import ScenarioBase, resolve_parameter_file
+from kneesim.config.scenario import ScenarioBase
 from kneesim.errors import KneesimUserError, SolverFailure
 from kneesim.model.integrate import SolverOptions
 from kneesim.model.knee import KneeModel, build_knee_model
 from kneesim.output.hdf5 import atomic_h5
 from kneesim.output.results import write_header
-from kneesim.parameters import load_parameter_set
+from kneesim.parameters import load_parameter_set, parameter_set_path
 
 
 class Reporter(Protocol):
@@ -81,6 +81,25 @@ class ScenarioBlock:
     key: str
     model: type[BaseModel]
     description: str
+
+
+def resolve_parameter_file(scenario: ScenarioBase, scenario_path: Path) -> Path | None:
+    """Parameter file of the scenario: a named set's, or ``file`` relative to the scenario.
+
+    None means the default set. A ``file`` is checked to exist.
+    """
+    if scenario.parameters.set is not None:
+        return parameter_set_path(scenario.parameters.set, str(scenario_path))
+    if scenario.parameters.file is None:
+        return None
+    p = Path(scenario.parameters.file)
+    p = p if p.is_absolute() else Path(scenario_path).parent / p
+    if not p.is_file():
+        raise KneesimUserError(
+            f"parameter file {p} not found; give a path relative to the scenario file",
+            source=str(scenario_path), key="parameters.file",
+        )  # fmt: skip
+    return p
 
 
 def build_knee(scenario: ScenarioBase, scenario_path: Path) -> tuple[KneeModel, str]:

@@ -17,7 +17,9 @@ from kneesim.errors import KneesimUserError
 from kneesim.exercises.base import Exercise
 from kneesim.exercises.drawer import Drawer
 from kneesim.exercises.knee_extension import KneeExtension
+from kneesim.exercises.laxity import Laxity
 from kneesim.exercises.nervous_leg import NervousLeg
+from kneesim.exercises.passive_flexion import PassiveFlexion
 from kneesim.exercises.seated import StaticEquilibrium
 
 #: Every exercise, by its scenario name; the first is the default of a scenario.
@@ -26,6 +28,8 @@ EXERCISES: dict[str, Exercise] = {e.name: e for e in (
     StaticEquilibrium(),
     Drawer(),
     KneeExtension(),
+    PassiveFlexion(),
+    Laxity(),
 )}  # fmt: skip
 
 #: The scenario model: the shared blocks plus each exercise's own.

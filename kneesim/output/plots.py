@@ -56,3 +56,14 @@ def plot_frequency_response(curves: list[tuple[str, np.ndarray, np.ndarray, str]
     fig.savefig(out, dpi=120)
     plt.close(fig)
     return out
+
+
+def study_title(f: h5py.File) -> str:
+    """Parameter set and deficiencies of a single-run file, for figure titles."""
+    import yaml
+
+    scenario = yaml.safe_load(f["scenario"][()]) if "scenario" in f else {}
+    parameters = yaml.safe_load(f["parameters"][()]) if "parameters" in f else {}
+    deficiencies = scenario.get("deficiencies") or {}
+    condition = ", ".join(f"{k} {v:.0%}" for k, v in deficiencies.items()) or "intact"
+    return f"{parameters.get('name', '?')} knee, {condition}"
