@@ -116,7 +116,7 @@ def nervous_leg(args) -> dict:
 
 
 def extension(args) -> dict:
-    from kneesim.config.scenario import load_scenario
+    from kneesim.exercises.registry import load_scenario
     from kneesim.exercises.knee_extension import (
         extension_settings_from_block,
         knee_extension_model,
