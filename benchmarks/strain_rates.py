@@ -116,13 +116,13 @@ def nervous_leg(args) -> dict:
 
 
 def extension(args) -> dict:
-    from kneesim.exercises.registry import load_scenario
     from kneesim.exercises.knee_extension import (
         extension_settings_from_block,
         knee_extension_model,
         run_knee_extension,
         solve_extension_equilibrium,
     )
+    from kneesim.exercises.registry import load_scenario
     from kneesim.runner import build_knee, solver_options
 
     scenario, _ = load_scenario(args.scenario)
