@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 import yaml
 
-from kneesim.config.scenario import Scenario, resolve_parameter_file
 from kneesim.errors import KneesimUserError
+from kneesim.exercises.base import resolve_parameter_file
+from kneesim.exercises.registry import Scenario
 from kneesim.exercises.seated import StaticProbe
 from kneesim.model.assemble import BODY_ORDER
 from kneesim.model.kernel import FIB_STRAIN

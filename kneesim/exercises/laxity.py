@@ -26,12 +26,15 @@ This is the force-controlled test; the displacement-controlled drawer test of th
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 
+import h5py
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from pydantic import BaseModel, ConfigDict, Field
 
 from kneesim.errors import SolverFailure
+from kneesim.exercises.base import Exercise, ScenarioBlock
 from kneesim.exercises.loaded_tibia import (
     DEFAULT_COMPRESSIVE_LOAD_N,
     TibialLoad,
@@ -41,6 +44,8 @@ from kneesim.exercises.loaded_tibia import (
 from kneesim.exercises.passive_flexion import flex_through
 from kneesim.exercises.seated import StaticProbe
 from kneesim.model.knee import KneeModel
+from kneesim.output.plots import study_title
+from kneesim.output.quasistatic_results import plot_laxity, write_laxity
 
 #: Force of the KT-1000 arthrometer's clinical reading [N] (Daniel et al. 1985).
 KT1000_FORCE_N = 134.0
@@ -156,3 +161,38 @@ def run_laxity(knee: KneeModel, strengths: ArrayLike, block: LaxityBlock) -> Lax
         hold_moment_nm=col(lambda s: s.hold_moment_nm),
         evaluations=col(lambda s: s.evaluations).astype(np.int64),
     )  # fmt: skip
+
+
+class Laxity(Exercise):
+    """A clinical laxity test (module docstring): a force along the tibial anterior axis."""
+
+    name = "laxity"
+    title = "laxity"
+    summary = ("a force along the tibial anterior axis at a held flexion (Lachman, anterior "
+               "and posterior drawer)")  # fmt: skip
+    blocks = (ScenarioBlock("laxity", LaxityBlock, "clinical laxity test (exercise: laxity): "
+                            "a force along the tibial anterior axis at a held flexion "
+                            "(Lachman, anterior and posterior drawer)"),)  # fmt: skip
+    result_group = "laxity"
+
+    def settings(self, scenario, source: str) -> LaxityBlock:
+        return scenario.laxity
+
+    def solve(self, knee, strengths, viscoelastic, settings: LaxityBlock,
+              options) -> LaxityResult:  # fmt: skip
+        return run_laxity(knee, strengths, settings)
+
+    def write(self, group: h5py.Group, result: LaxityResult, scenario) -> None:
+        write_laxity(group, result)
+
+    def report(self, result: LaxityResult, settings) -> str:
+        return (f"laxity: {result.force_n[-1]:+.1f} N at {np.degrees(result.flexion_rad):g} "
+                f"deg -> {result.final_translation_m * 1e3:+.2f} mm anterior translation")
+
+    def solver_header(self, settings, options) -> dict:
+        return {"equilibrium": "least_squares lm, continuation"}
+
+    def plot(self, f: h5py.File, base: Path) -> list[Path]:
+        g = f[self.result_group]
+        return plot_laxity(g, base.with_suffix(""), f"laxity test at "
+                           f"{np.degrees(g.attrs['flexion_rad']):g} deg, {study_title(f)}")

@@ -22,12 +22,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from pathlib import Path
 
+import h5py
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from kneesim.errors import SolverFailure
+from kneesim.exercises.base import Exercise, ScenarioBlock
 from kneesim.exercises.drawer import TIBIA_REFERENCE_POSE
 from kneesim.exercises.loaded_tibia import (
     DEFAULT_COMPRESSIVE_LOAD_N,
@@ -39,6 +42,8 @@ from kneesim.exercises.loaded_tibia import (
 from kneesim.exercises.seated import StaticProbe
 from kneesim.geometry.frames import rotation
 from kneesim.model.knee import KneeModel
+from kneesim.output.plots import study_title
+from kneesim.output.quasistatic_results import plot_passive_flexion, write_passive_flexion
 
 #: Largest continuation sub-step [deg]; 1 deg converges in about 10 evaluations.
 MAX_CONTINUATION_STEP_DEG = 1.0
@@ -196,3 +201,40 @@ def run_passive_flexion(
         contact_area_m2=col(lambda s: s.forces.contact_area_m2),
         evaluations=np.array(evaluations, dtype=np.int64),
     )  # fmt: skip
+
+
+class PassiveFlexion(Exercise):
+    """Passive flexion (module docstring): the tibia relaxed to equilibrium at each angle."""
+
+    name = "passive_flexion"
+    title = "passive flexion"
+    summary = ("femur fixed, the knee flexed quasi-statically, the tibia relaxed under a "
+               "small compressive load")  # fmt: skip
+    blocks = (ScenarioBlock("passive_flexion", PassiveFlexionBlock, "passive flexion "
+                            "(exercise: passive_flexion): femur fixed, the knee flexed "
+                            "quasi-statically, the tibia relaxed under a small compressive "
+                            "load"),)  # fmt: skip
+    result_group = "passive_flexion"
+
+    def settings(self, scenario, source: str) -> PassiveFlexionBlock:
+        return scenario.passive_flexion
+
+    def solve(self, knee, strengths, viscoelastic, settings: PassiveFlexionBlock,
+              options) -> PassiveFlexionResult:  # fmt: skip
+        return run_passive_flexion(knee, strengths, settings)
+
+    def write(self, group: h5py.Group, result: PassiveFlexionResult, scenario) -> None:
+        write_passive_flexion(group, result)
+
+    def report(self, result: PassiveFlexionResult, settings) -> str:
+        first, last = np.degrees(result.flexion_rad[0]), np.degrees(result.flexion_rad[-1])
+        return f"passive flexion: {len(result.flexion_rad)} angles, {first:g}-{last:g} deg"
+
+    def solver_header(self, settings, options) -> dict:
+        return {"equilibrium": "least_squares lm, continuation"}
+
+    def plot(self, f: h5py.File, base: Path) -> list[Path]:
+        g = f[self.result_group]
+        return plot_passive_flexion(g, base.with_suffix(""), f"passive flexion, "
+                                    f"{study_title(f)}, {g.attrs['compressive_load_n']:g} N "
+                                    "along the tibia")  # fmt: skip

@@ -41,13 +41,17 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import h5py
 import numpy as np
 
-from kneesim.model.knee import LIGAMENT_FIBRES
+from kneesim.anatomy import LIGAMENT_FIBRES
 from kneesim.output.drawer_results import FIBRE_LINESTYLES, LIGAMENT_COLOURS
 from kneesim.output.hdf5 import string_array, write_dims, write_scale
+
+if TYPE_CHECKING:  # the exercises import this module for their layouts
+    pass
 
 PASSIVE_FLEXION_GROUP = "passive_flexion"
 LAXITY_GROUP = "laxity"

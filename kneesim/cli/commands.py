@@ -1,4 +1,5 @@
-"""kneesim command line: parse options, call the runner, report. No physics here."""
+"""Run commands (run, validate, schema, plot, fit-viscoelastic): parse options, delegate to
+the runner, report. No physics here."""
 
 from __future__ import annotations
 
@@ -9,27 +10,9 @@ from typing import Annotated
 
 import typer
 import yaml
-from rich.console import Console
 
+from kneesim.cli.app import EXIT_FAILED, app, console, err_console, fail_usage
 from kneesim.errors import KneesimUserError
-
-app = typer.Typer(
-    name="kneesim",
-    help="Two-dimensional dynamic knee model with viscoelastic ligaments (after Granados 2015).",
-    no_args_is_help=True,
-    add_completion=False,
-    pretty_exceptions_enable=False,
-)
-console = Console(soft_wrap=True)
-err_console = Console(stderr=True, soft_wrap=True)
-
-EXIT_FAILED, EXIT_USAGE = 1, 2
-
-
-def fail_usage(exc: Exception) -> None:
-    """One clear line on stderr and exit code 2 (user mistakes never show a traceback)."""
-    err_console.print(f"[bold red]error:[/] {exc}", highlight=False, soft_wrap=True)
-    raise typer.Exit(EXIT_USAGE)
 
 
 class ConsoleReporter:
@@ -87,9 +70,10 @@ def run(
     output: Annotated[Path | None, typer.Option("-o", "--output", help="HDF5 output")] = None,
 ) -> None:
     """Run a scenario (a single run or a sweep) and write an HDF5 result."""
+    from kneesim.cli.study import exit_if_sweep
     from kneesim.runner import run_scenario
 
-    cli_study.exit_if_sweep(scenario, output)
+    exit_if_sweep(scenario, output)
     reporter = ConsoleReporter(sys.stderr.isatty())
     try:
         summary = run_scenario(scenario, output, reporter)
@@ -111,9 +95,8 @@ def run(
 @app.command()
 def validate(scenario: Annotated[Path, typer.Argument(help="scenario YAML file")]) -> None:
     """Check a scenario (schema, ranges, parameter file) without running it."""
-    from kneesim.config.scenario import load_scenario
-    from kneesim.exercises.knee_extension import extension_settings_from_block
-    from kneesim.runner import build_knee
+    from kneesim.exercises.base import build_knee
+    from kneesim.exercises.registry import get_exercise, load_scenario
     from kneesim.study.schema import is_sweep_file
 
     if is_sweep_file(scenario):
@@ -121,36 +104,27 @@ def validate(scenario: Annotated[Path, typer.Argument(help="scenario YAML file")
         return
     try:
         sc, _ = load_scenario(scenario)
+        exercise = get_exercise(sc.exercise, str(scenario))
         build_knee(sc, scenario)
-        if sc.exercise == "knee_extension":  # reads and checks the quadriceps table
-            extension_settings_from_block(sc.knee_extension, scenario)
+        exercise.settings(sc, str(scenario))  # reads and checks any file the block names
     except KneesimUserError as exc:
         fail_usage(exc)
-    detail = ("" if sc.exercise in ("knee_extension", "drawer")
-              else f", {len(sc.excitation.frequencies_hz)} frequencies")  # fmt: skip
-    console.print(f"{scenario}: ok ({sc.exercise}, {sc.ligament_model}{detail})",
-                  highlight=False)  # fmt: skip
+    console.print(f"{scenario}: ok ({sc.exercise}, {sc.ligament_model}"
+                  f"{exercise.describe(sc)})", highlight=False)  # fmt: skip
 
 
 def _validate_sweep(scenario: Path) -> None:
     """``kneesim validate`` of a sweep file: the grid is resolved, nothing runs."""
-    from kneesim.study.extension_sweep import extension_grid
-    from kneesim.study.grid import build_grid
     from kneesim.study.schema import load_sweep_scenario
+    from kneesim.study.sweep import sweep_shape
 
     try:
         sweep, _ = load_sweep_scenario(scenario)
-        if sweep.exercise == "knee_extension":
-            grid = extension_grid(sweep, str(scenario))
-            shape = f"{len(grid.labels)} conditions x {len(grid.models)} models"
-        else:
-            grid = build_grid(sweep, scenario)
-            shape = (f"{len(grid.conditions)} conditions x {len(grid.models)} models x "
-                     f"{len(grid.frequencies_hz)} frequencies")  # fmt: skip
+        shape, n_cases = sweep_shape(sweep, str(scenario))
     except KneesimUserError as exc:
         fail_usage(exc)
-    console.print(f"{scenario}: ok (sweep of {sweep.exercise}: {shape} = {len(grid.cases)} "
-                  "cases)", highlight=False)  # fmt: skip
+    console.print(f"{scenario}: ok (sweep of {sweep.exercise}: {shape} = {n_cases} cases)",
+                  highlight=False)  # fmt: skip
 
 
 @app.command()
@@ -158,7 +132,7 @@ def schema(
     sweep: Annotated[bool, typer.Option("--sweep", help="the schema of sweep files")] = False,
 ) -> None:
     """Print the JSON Schema of scenario files (run scenarios, or sweeps with --sweep)."""
-    from kneesim.config.scenario import Scenario
+    from kneesim.exercises.registry import Scenario
     from kneesim.study.schema import SweepScenario
 
     print(json.dumps((SweepScenario if sweep else Scenario).model_json_schema(), indent=2))
@@ -170,7 +144,7 @@ def plot(
     output: Annotated[Path | None, typer.Option("-o", "--output", help="PNG path")] = None,
 ) -> None:
     """Plot a result file (time response, frequency response, drawer test) as PNG."""
-    from kneesim.output.plots import plot_result
+    from kneesim.runner import plot_result
 
     try:
         written = plot_result(result, output)
@@ -314,11 +288,3 @@ def _split_fibres(curves: Path, ligament: str, result: Path | None, output: Path
     target = output or curves.with_name(f"{curves.stem}_{ligament}_fibres.csv")
     write_fibre_curves(target, rows, ligament, factors, str(result))
     console.print(f"wrote {target}", highlight=False)
-
-
-def main() -> None:  # pragma: no cover - console-script entry
-    app()
-
-
-# Study commands (sweep, modes, compare) live in their own module and register on `app`.
-from kneesim import cli_study  # noqa: E402,F401
