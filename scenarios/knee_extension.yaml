@@ -6,7 +6,7 @@
 # extension (knee flexion 0) or at max_duration_s.
 #
 # Smooth without filtering: damped contact (both pairs, beta = 10 s/m) and the gentle start
-# (README "Gentle start and contact damping"). knee_extension_thesis.yaml is the thesis's undamped set-up
+# (docs/model.md "Gentle start and contact damping"). knee_extension_thesis.yaml is the thesis's undamped set-up
 # with the sudden release, whose raw forces ripple and need the LOESS smoothing.
 exercise: knee_extension
 description: intact default knee, 90 deg to full extension, default quadriceps table, damped
@@ -18,8 +18,10 @@ solver:
   atol: 1.0e-9
 parameters:
   overrides:
-    # CALIBRATED for smoothness (README "Gentle start and contact damping"): raw PF force
-    # ripple above ~100 Hz 0.34 N rms (1.76 N undamped), extension 1.7 % slower.
+    # CALIBRATED for smoothness (docs/model.md "Gentle start and contact damping"): on the
+    # default knee the raw PF force ripple above ~100 Hz is 0.14 N rms (0.33 N with the
+    # thesis's undamped set-up), TF 0.40 N rms (2.49 N); beta = 20 s/m removes no more
+    # (0.136 N PF); full extension 2.9 % later (0.985 s against 0.957 s).
     contact.tibiofemoral.damping_s_per_m: 10.0      # [s/m]
     contact.patellofemoral.damping_s_per_m: 10.0    # [s/m]
 knee_extension:
@@ -27,7 +29,8 @@ knee_extension:
   max_duration_s: 3.0               # [s]
   sample_interval_s: 0.002          # [s]
   release_s: 0.05                   # [s] withdrawal of the starting support; 0 = sudden
-  # quadriceps force table: default = kneesim/parameters/data/quadriceps_force.csv
+  # quadriceps force table: default = the parameter set's (lenhart2015:
+  # kneesim/parameters/data/quadriceps_force_lenhart2015.csv)
   # (derivation in its header). Either inline rows [flexion_deg, force_n]:
   #   quadriceps_table: [[0, 500], [45, 380], [90, 40]]
   # or a CSV file (header flexion_deg,force_n), relative to this file:

@@ -18,7 +18,7 @@ steady_state:
   max_duration_s: 4.0
   samples_per_period: 100
 solver:
-  method: auto                      # dopri5 for elastic, rosenbrock23 for viscoelastic
+  method: auto                      # dopri5; rosenbrock23 for stiff knees (granados2015_table5)
   max_step_s: 1.0e-3
 output:
   path: results/nervous_leg.h5

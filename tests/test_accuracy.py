@@ -1,6 +1,6 @@
 """Solver accuracy: default tolerances against tight references from other integrators.
 
-Issue requirement: the relative amplitude at the default tolerances agrees with an
+Requirement: the relative amplitude at the default tolerances agrees with an
 rtol = 1e-10 reference computed by a different integrator to 1e-3 (relative).
 """
 
@@ -37,16 +37,34 @@ def fixed_length(frequency, periods):
                               min_periods=periods, max_duration_s=periods / frequency)  # fmt: skip
 
 
+def dop853_relative_amplitude(model, eq, settings, periods):
+    """The relative amplitude of the last period by scipy's DOP853 at rtol = 1e-10."""
+    n = settings.samples_per_period
+    f = settings.frequency_hz
+    t_last = (periods - 1 + np.arange(1, n + 1) / n) / f
+    scratch = model.scratch()
+    y0 = initial_state(model, {"femur": eq.femur_pose, "tibia": eq.tibia_pose})
+    ref = solve_ivp(lambda t, y: rhs(model.data, scratch, t, y), (0.0, t_last[-1]), y0,
+                    method="DOP853", t_eval=t_last, rtol=1e-10, atol=1e-13)  # fmt: skip
+    pose = record_details(model.data, scratch, t_last, np.ascontiguousarray(ref.y.T))[0]
+    return half_peak_to_peak(pose[:, 0, 1]) / settings.amplitude_m
+
+
 @pytest.mark.slow
-def test_viscoelastic_default_matches_tight_dopri5(knee):
+@pytest.mark.parametrize("method", ["auto", "rosenbrock23"])
+def test_viscoelastic_default_matches_scipy_dop853(knee, method):
+    """Both integrators at their default tolerances (the default method and the stiff one)."""
     strengths = resolve_strengths({"ACL": 0.1})
     eq = solve_seated_equilibrium(knee, strengths)
-    settings = fixed_length(37.0, 12)
+    periods = 12
+    settings = fixed_length(37.0, periods)
     model = nervous_leg_model(knee, strengths, True, eq, settings)
-    default = run_nervous_leg(model, eq, settings, default_options("viscoelastic"))
-    tight = run_nervous_leg(model, eq, settings, SolverOptions(rtol=1e-10, atol=1e-13))
-    assert default.status == tight.status == "ok"
-    assert default.relative_amplitude == pytest.approx(tight.relative_amplitude, rel=AGREEMENT)
+    chosen, rtol, atol = Solver(method=method).resolved("viscoelastic")
+    default = run_nervous_leg(model, eq, settings, SolverOptions(rtol=rtol, atol=atol,
+                                                                 method=chosen))  # fmt: skip
+    assert default.status == "ok"
+    reference = dop853_relative_amplitude(model, eq, settings, periods)
+    assert default.relative_amplitude == pytest.approx(reference, rel=AGREEMENT)
 
 
 @pytest.mark.slow
@@ -57,25 +75,20 @@ def test_elastic_default_matches_scipy_dop853(knee):
     settings = fixed_length(f, periods)
     model = nervous_leg_model(knee, strengths, False, eq, settings)
     default = run_nervous_leg(model, eq, settings, default_options("elastic"))
-    n = settings.samples_per_period
-    t_last = (periods - 1 + np.arange(1, n + 1) / n) / f
-    scratch = model.scratch()
-    y0 = initial_state(model, {"femur": eq.femur_pose, "tibia": eq.tibia_pose})
-    ref = solve_ivp(lambda t, y: rhs(model.data, scratch, t, y), (0.0, t_last[-1]), y0,
-                    method="DOP853", t_eval=t_last, rtol=1e-10, atol=1e-13)  # fmt: skip
-    pose = record_details(model.data, scratch, t_last, np.ascontiguousarray(ref.y.T))[0]
-    reference = half_peak_to_peak(pose[:, 0, 1]) / settings.amplitude_m
+    reference = dop853_relative_amplitude(model, eq, settings, periods)
     assert default.relative_amplitude == pytest.approx(reference, rel=AGREEMENT)
 
 
-def test_tolerance_convergence(knee):
-    # a decade tighter changes the relative amplitude by far less than the requirement
+@pytest.mark.parametrize("method", ["dopri5", "rosenbrock23"])
+def test_tolerance_convergence(knee, method):
+    # a decade tighter than the default changes the relative amplitude by far less than
+    # the requirement
     strengths = resolve_strengths({"ACL": 0.1})
     eq = solve_seated_equilibrium(knee, strengths)
     settings = fixed_length(30.0, 8)
     model = nervous_leg_model(knee, strengths, True, eq, settings)
-    a = run_nervous_leg(model, eq, settings, SolverOptions(rtol=1e-3, atol=1e-6,
-                                                           method="rosenbrock23"))  # fmt: skip
-    b = run_nervous_leg(model, eq, settings, SolverOptions(rtol=1e-4, atol=1e-7,
-                                                           method="rosenbrock23"))  # fmt: skip
+    _, rtol, atol = Solver(method=method).resolved("viscoelastic")
+    a = run_nervous_leg(model, eq, settings, SolverOptions(rtol=rtol, atol=atol, method=method))
+    b = run_nervous_leg(model, eq, settings, SolverOptions(rtol=rtol / 10, atol=atol / 10,
+                                                           method=method))  # fmt: skip
     assert a.relative_amplitude == pytest.approx(b.relative_amplitude, rel=AGREEMENT)

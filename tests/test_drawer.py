@@ -30,7 +30,15 @@ ACL, PCL = [0, 1], [2, 3]  # Table 4 order: ACLant, ACLpos, PCLant, PCLpos
 HAND_DISPLACEMENT_M = 0.005  # 5 mm anterior
 #: Hand calculation and run_drawer use the same formulas in a different order: rounding only.
 HAND_RTOL, HAND_ATOL_N = 1e-10, 1e-9
-RELAXED_RANGE = symmetric_displacements(0.010, 0.002)  # where the default knee has equilibria
+RELAXED_RANGE = symmetric_displacements(0.010, 0.002)  # where the Table 5 knee has equilibria
+
+
+@pytest.fixture(scope="module")
+def knee(table5_knee):
+    """The thesis's drawer test (Figs. 13-15) on the knee with its Table 5 insertions: the
+    figures and findings asserted here are that knee's (the default knee runs the same test
+    in the smoke run of scenarios/drawer.yaml)."""
+    return table5_knee
 
 
 @pytest.fixture(scope="module")

@@ -143,3 +143,22 @@ def test_no_quadriceps_without_a_drive(knee):
     s = model.scratch()
     evaluate(model.data, s, 0.0, np.zeros(0))
     assert np.all(s.quad == 0.0)
+
+
+def test_lenhart2015_table_is_its_documented_derivation():
+    """F = (2 m g d cos(phi) + I_knee alpha) / r_q with the set's own shank (its header)."""
+    from kneesim.forces.quadriceps import read_table_csv
+    from kneesim.parameters import data_path, load_parameter_set, parameter_set_path
+
+    params, _, _ = load_parameter_set(parameter_set_path("lenhart2015"))
+    shank = params.segments.tibia
+    length = shank.length_fraction_of_height * params.body.height_m
+    mass = shank.mass_fraction * params.body.mass_kg
+    d = shank.com_fraction_from_proximal * length
+    inertia = mass * ((shank.radius_of_gyration_fraction * length) ** 2 + d**2)
+    margin, alpha, moment_arm = 2.0, 4.0, 0.040  # the header's estimates
+    path = data_path(params.quadriceps.force_table)
+    flexion, force = read_table_csv(path, str(path), "quadriceps.force_table")
+    expected = (margin * mass * params.gravity_m_per_s2 * d * np.cos(np.minimum(flexion,
+                np.pi / 2)) + inertia * alpha) / moment_arm  # fmt: skip
+    np.testing.assert_allclose(force, expected, atol=0.05)  # rows rounded to 0.1 N

@@ -1,11 +1,12 @@
-"""Regression against stored reference results (tests/data/regression_nervous_leg.json).
+"""Regression against stored reference results, one file per parameter set (tests/data/).
 
 Regenerate after an intended change of the model or its defaults with::
 
     KNEESIM_REGENERATE=1 .venv/bin/python -m pytest tests/test_regression.py \
-        tests/test_regression_extension.py
+        tests/test_regression_extension.py -k lenhart2015
 
-and commit the new JSON with a note of why the numbers moved.
+(``-k`` picks the parameter set whose results are meant to move) and commit the new JSON
+with a note of why the numbers moved.
 """
 
 from pathlib import Path
@@ -22,9 +23,16 @@ from kneesim.exercises.nervous_leg import (
 from kneesim.exercises.seated import solve_seated_equilibrium
 from kneesim.model.integrate import SolverOptions
 from kneesim.model.kernel import FIB_FORCE
-from kneesim.model.knee import resolve_strengths
+from kneesim.model.knee import build_knee_model, resolve_strengths
+from kneesim.parameters import load_parameter_set, parameter_set_path
 
-REFERENCE = Path(__file__).resolve().parent / "data" / "regression_nervous_leg.json"
+DATA = Path(__file__).resolve().parent / "data"
+#: One stored file per shipped parameter set (the Table 5 one keeps the results of
+#: kneesim 0.1, so code changes are checked against results computed before them).
+REFERENCES = {
+    "lenhart2015": DATA / "regression_nervous_leg_lenhart2015.json",
+    "granados2015_table5": DATA / "regression_nervous_leg.json",
+}
 #: Stored results are reproduced to this tolerance: far below any physical effect, above
 #: the round-off differences between machines, library builds and contact bracketing
 #: resolutions (which move the adaptive step sequence; seen: 5e-9 rad of phase).
@@ -59,5 +67,8 @@ def compute(knee):
 
 
 @pytest.mark.slow
-def test_matches_stored_reference(knee):
-    assert_matches_reference(REFERENCE, compute(knee), RTOL, ATOL)
+@pytest.mark.parametrize("parameter_set", sorted(REFERENCES))
+def test_matches_stored_reference(parameter_set):
+    params, profiles, _ = load_parameter_set(parameter_set_path(parameter_set))
+    knee = build_knee_model(params, profiles)
+    assert_matches_reference(REFERENCES[parameter_set], compute(knee), RTOL, ATOL)

@@ -21,9 +21,14 @@ from kneesim.exercises.knee_extension import (
 from kneesim.model.integrate import SolverOptions
 from kneesim.model.kernel import FIB_FORCE, QF_FORCE
 from kneesim.model.knee import build_knee_model, resolve_strengths
-from kneesim.parameters import load_parameter_set
+from kneesim.parameters import load_parameter_set, parameter_set_path
 
-REFERENCE = Path(__file__).resolve().parent / "data" / "regression_knee_extension.json"
+DATA = Path(__file__).resolve().parent / "data"
+#: One stored file per shipped parameter set (as tests/test_regression.py).
+REFERENCES = {
+    "lenhart2015": DATA / "regression_knee_extension_lenhart2015.json",
+    "granados2015_table5": DATA / "regression_knee_extension.json",
+}
 RTOL, ATOL = 1e-6, 1e-8  # as tests/test_regression.py
 DAMPING_S_PER_M = 10.0  # scenarios/knee_extension.yaml
 CASES = [
@@ -34,10 +39,10 @@ CASES = [
 ]
 
 
-def compute():
+def compute(parameter_set: str):
     out = {}
     for label, deficiencies, visco, beta, release in CASES:
-        params, profiles, _ = load_parameter_set(overrides={
+        params, profiles, _ = load_parameter_set(parameter_set_path(parameter_set), overrides={
             "contact.tibiofemoral.damping_s_per_m": beta,
             "contact.patellofemoral.damping_s_per_m": beta})  # fmt: skip
         knee = build_knee_model(params, profiles)
@@ -59,5 +64,6 @@ def compute():
 
 
 @pytest.mark.slow
-def test_matches_stored_reference():
-    assert_matches_reference(REFERENCE, compute(), RTOL, ATOL)
+@pytest.mark.parametrize("parameter_set", sorted(REFERENCES))
+def test_matches_stored_reference(parameter_set):
+    assert_matches_reference(REFERENCES[parameter_set], compute(parameter_set), RTOL, ATOL)

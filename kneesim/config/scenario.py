@@ -103,29 +103,35 @@ class SteadyState(_Strict):
     samples_per_period: int = Field(100, ge=16, le=10000, description="output samples per period")
 
 
-#: Default tolerances per integrator. DOPRI5 (explicit, 5th order) for elastic ligaments;
-#: the L-stable Rosenbrock 2(3) for viscoelastic ones, whose strain-rate factor makes taut
-#: fibres stiff dampers. Both give relative amplitudes within 1e-4 of an rtol = 1e-10
-#: reference (tests/test_accuracy.py); README "Speed" has the measurements behind the choice.
-DEFAULT_TOLERANCES = {"dopri5": (1e-6, 1e-9), "rosenbrock23": (1e-3, 1e-6)}
+#: Default tolerances per integrator. DOPRI5 (explicit, 5th order) for both ligament models
+#: of the default knee: relative amplitudes within 1e-6 of an rtol = 1e-10 DOP853
+#: reference, and as fast as the Rosenbrock method (its fibres are not pre-tensioned, so the
+#: strain-rate factor does not make them stiff dampers). The L-stable Rosenbrock 2(3) for
+#: stiff knees (the granados2015_table5 set, whose taut ACLpos is a ~3e5 N s/m damper in
+#: viscoelastic runs): second order, so it needs rtol = 1e-4 for the 1e-3 accuracy
+#: requirement (3.6e-4 at 37 Hz, ACL 10 %; 1.5e-3 at rtol = 1e-3). tests/test_accuracy.py
+#: checks both; docs/speed.md has the measurements.
+DEFAULT_TOLERANCES = {"dopri5": (1e-6, 1e-9), "rosenbrock23": (1e-4, 1e-7)}
 
 
 class Solver(_Strict):
     method: Literal["auto", "dopri5", "rosenbrock23"] = Field(
-        "auto", description="auto: dopri5 for elastic, rosenbrock23 for viscoelastic ligaments"
+        "auto", description="auto: dopri5 (both ligament models); rosenbrock23 for stiff "
+        "knees such as the granados2015_table5 set's viscoelastic runs",
     )
     rtol: float | None = Field(None, gt=0, lt=1e-1, description="relative tolerance [-]; "
-                               "default per method (dopri5 1e-6, rosenbrock23 1e-3)")
+                               "default per method (dopri5 1e-6, rosenbrock23 1e-4)")
     atol: float | None = Field(None, gt=0, lt=1e-2, description="absolute tolerance "
-                               "[rad, rad/s]; default per method (1e-9, 1e-6)")
+                               "[rad, rad/s]; default per method (1e-9, 1e-7)")
     max_step_s: float = Field(1e-3, gt=0, le=1, description="largest step [s]")
     max_steps: int = Field(5_000_000, ge=100, description="step limit per run [-]")
 
     def resolved(self, ligament_model: str) -> tuple[str, float, float]:
-        """Integrator name, rtol and atol actually used."""
+        """Integrator name, rtol and atol actually used for a ligament model (``auto`` is
+        dopri5 for both models; the argument keeps sweeps' per-model options explicit)."""
         method = self.method
         if method == "auto":
-            method = "rosenbrock23" if ligament_model == "viscoelastic" else "dopri5"
+            method = "dopri5"
         rtol, atol = DEFAULT_TOLERANCES[method]
         return method, self.rtol or rtol, self.atol or atol
 

@@ -75,7 +75,7 @@ EQUILIBRIUM_FORCE_TOL_N = 1e-6
 #: Moment-to-force scale in the residual [m] (the size of the joint).
 MOMENT_SCALE_M = 0.05
 #: Default withdrawal time of the starting support [s]: four periods of the 75-85 Hz tibial
-#: rocking a sudden release excites (measured, README "Gentle start"), so the C2 ramp's
+#: rocking a sudden release excites (measured, docs/model.md "Gentle start"), so the C2 ramp's
 #: spectrum there is negligible, and about a tenth of the 0.47 s default extension.
 DEFAULT_RELEASE_S = 0.05
 

@@ -1,4 +1,4 @@
-"""HDF5 layout of kneesim result files (documented in the README, "HDF5 layout")."""
+"""HDF5 layout of kneesim result files (documented in docs/hdf5-layout.md)."""
 
 from __future__ import annotations
 

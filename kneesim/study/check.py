@@ -38,6 +38,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from kneesim.analysis.resonance import interior_peak
+from kneesim.config.scenario import Solver
 from kneesim.exercises.laxity import (
     KT1000_FORCE_N,
     LACHMAN_FLEXION_DEG,
@@ -77,8 +78,10 @@ C2_TARGET_HZ, C3_TARGET_HZ, PEAK_TOL_HZ = 37.0, 32.0, 2.0
 D1_SEPARATION = 0.10
 #: Largest fraction of fibre samples faster than the strain-rate factor's fitted range [-].
 MAX_ABOVE_RANGE = 0.05
-#: Nervous-leg settings of the check: viscoelastic, default solver tolerances of
-#: rosenbrock23, at most 3 s per case (the steady state is reached in 0.5-2 s).
+#: Nervous-leg settings of the check: viscoelastic, the L-stable integrator at its default
+#: tolerances (within 1e-3 of a tight reference, and robust on stiff sets such as
+#: granados2015_table5), at most 3 s per case (the steady state is reached in 0.5-2 s).
+NERVOUS_LEG_METHOD = "rosenbrock23"
 NERVOUS_LEG_MAX_DURATION_S = 3.0
 DEFAULT_GRID_HZ = tuple(float(f) for f in np.arange(5.0, 40.5, 1.0))
 CONDITIONS = {"intact": {}, "ACL 10%": {"ACL": 0.10}, "ACL 5%": {"ACL": 0.05}}
@@ -108,12 +111,23 @@ class CheckReport:
     strain_rate_outside: dict[str, dict[str, float]] = field(default_factory=dict)
 
     def as_dict(self) -> dict:
-        return asdict(self)
+        """Plain Python types only (JSON-ready): numpy scalars become floats, ints, bools."""
+        return _plain(asdict(self))
 
     @property
     def all_passed(self) -> bool:
         """No target and no graded strain-rate row failed."""
         return all(row[-1] != "fail" for row in report_rows(self))
+
+
+def _plain(value):
+    if isinstance(value, dict):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_plain(v) for v in value]
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
 
 
 # ------------------------------------------------------------------------------------------
@@ -155,12 +169,12 @@ def check_passive_flexion(knee: KneeModel) -> tuple[TargetResult, TargetResult]:
     force_max = float(np.max(r.fibre_force_n))
     worst = r.fibre_names[int(np.argmax(np.max(r.fibre_force_n, axis=0)))]
     parts = {
-        "ACLant isometric": acl_iso <= ISOMETRY_BAND,
-        "ACLpos slackens": acl_pos_drop >= ACLPOS_SLACKENING,
-        "PCLant tightens": strain["PCLant"][i90] > strain["PCLant"][i0],
-        "PCLpos tighter in extension": strain["PCLpos"][i0] > strain["PCLant"][i0],
-        "LCL, PSCAP slacken": all(v < 0 for v in slackening.values()),
-        "no fibre > 150 N": force_max <= FLEXION_FIBRE_MAX_N,
+        "ACLant isometric": bool(acl_iso <= ISOMETRY_BAND),
+        "ACLpos slackens": bool(acl_pos_drop >= ACLPOS_SLACKENING),
+        "PCLant tightens": bool(strain["PCLant"][i90] > strain["PCLant"][i0]),
+        "PCLpos tighter in extension": bool(strain["PCLpos"][i0] > strain["PCLant"][i0]),
+        "LCL, PSCAP slacken": bool(all(v < 0 for v in slackening.values())),
+        "no fibre > 150 N": bool(force_max <= FLEXION_FIBRE_MAX_N),
     }
     failed = [k for k, ok in parts.items() if not ok]
     value = (f"ACLant range {acl_iso:.3f}; ACLpos drop {acl_pos_drop:+.3f}; PCLant "
@@ -168,7 +182,10 @@ def check_passive_flexion(knee: KneeModel) -> tuple[TargetResult, TargetResult]:
              f"{strain['PCLpos'][i0]:+.3f}/{strain['PCLant'][i0]:+.3f}; max force "
              f"{force_max:.0f} N ({worst})" + (f"; failed: {', '.join(failed)}" if failed else ""))
     p2 = TargetResult("P2", "passive flexion 0-120 deg", "bundle functions, fibres <= 150 N",
-                      value, not failed, {"parts": parts, "slackening_0_to_90": slackening})
+                      value, not failed,
+                      {"parts": parts, "slackening_0_to_90": slackening,
+                       "aclant_range": acl_iso, "aclpos_drop": acl_pos_drop,
+                       "max_force_n": force_max, "max_force_fibre": worst})  # fmt: skip
     x = r.contact_point_on_tibia_m[: i90 + 1, 0] * MM_PER_M
     anterior, posterior = float(np.max(x - x[0])), float(np.max(x[0] - x))
     p3 = TargetResult(
@@ -230,7 +247,8 @@ def frequency_response(
     fitted range (fractions of all fibre samples above and below it)."""
     strengths = resolve_strengths(deficiencies)
     eq = solve_seated_equilibrium(knee, strengths)
-    options = SolverOptions(rtol=1e-3, atol=1e-6, method="rosenbrock23")
+    method, rtol, atol = Solver(method=NERVOUS_LEG_METHOD).resolved("viscoelastic")
+    options = SolverOptions(rtol=rtol, atol=atol, method=method)
     ve = knee.viscoelastic
     amplitudes, above, below, samples = [], 0, 0, 0
     for f in grid_hz:
@@ -313,7 +331,7 @@ def report_rows(report: CheckReport) -> list[tuple[str, str, str, str, str]]:
 
 
 def markdown_table(report: CheckReport) -> str:
-    """The report as a Markdown table (the README's calibration table)."""
+    """The report as a Markdown table (the calibration tables of docs/calibration.md)."""
     lines = [f"Parameter set `{report.parameter_set}`", "",
              "| # | test | target | value | result |", "|---|---|---|---|---|"]  # fmt: skip
     lines += ["| " + " | ".join(row) + " |" for row in report_rows(report)]

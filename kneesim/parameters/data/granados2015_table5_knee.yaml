@@ -7,7 +7,7 @@
 # carries the ~25 N of the leg's weight). Kept to reproduce earlier results; see
 # docs/parameter-sets.md. The default set is "lenhart2015" (lenhart2015_knee.yaml).
 # Units are in every key's suffix (SI: m, kg, s, N, rad). Every value cites its source or
-# says it was calibrated (and against which target of the calibration, see README).
+# says it was calibrated (and against which target of the calibration, see docs/calibration.md).
 # Frames: each bone's local frame is the thesis's Table 5 knee frame at full extension
 # (+x anterior, +y proximal, origin at the knee; femur and tibia frames coincide there).
 name: granados2015_table5
@@ -22,7 +22,7 @@ gravity_m_per_s2: 9.80665   # standard gravity (ISO 80000-3)
 body:
   # The subject the segments are scaled from. Height: 1.75 m (ESTIMATE, a typical adult
   # height). Mass: CALIBRATED so that the static ankle reaction of the seated equilibrium is
-  # 78.5 N (target C1, Granados 2015 section 5.4); see README "Calibration".
+  # 78.5 N (target C1, Granados 2015 section 5.4); see docs/calibration.md.
   height_m: 1.75
   mass_kg: 60.3
 
@@ -64,7 +64,7 @@ ligaments:
   #   others: AnyBody AMMR KneeSimulator Ligament_Properties.any (after Blankevoort et al.
   #   1991 and Marra et al. 2015).
   # reference_strain: AMMR KneeSimulator Ligament_Properties.any (same sources).
-  # Bundle mapping (thesis fibre <- published bundle) is a kneesim choice, see README.
+  # Bundle mapping (thesis fibre <- published bundle) is a kneesim choice, see docs/parameter-sets.md.
   transition_strain_eps0: 0.03
   fibres:
     ACLant:   {femur_m: [-0.020, 0.028], tibia_m: [-0.001,  0.007], stiffness_n: 3000, reference_strain:  0.06,  bundle: aACL}
@@ -98,10 +98,10 @@ contact:
   tibiofemoral:
     # F = k A (thesis section 3.5 / 4.8). CALIBRATED against targets C2-C4 within the
     # 0.6e8-4e8 N/m^2 range derived from the lenhart2015 cartilage (E = 5 MPa, nu = 0.45,
-    # h = 3-6 mm, width 20-60 mm), see README "Calibration".
+    # h = 3-6 mm, width 20-60 mm), see docs/calibration.md.
     stiffness_n_per_m2: 0.6e8
     # Damping: elastic-foundation Hunt-Crossley line load k delta (1 + beta d(delta)/dt),
-    # i.e. a force k beta A v_n and a couple -k beta J omega_rel (README "Gentle start and
+    # i.e. a force k beta A v_n and a couple -k beta J omega_rel (docs/model.md "Gentle start and
     # contact damping") [s/m]; 0 = the thesis's undamped contact.
     damping_s_per_m: 0.0
   patellofemoral:

@@ -101,12 +101,13 @@ viscoelastic:
 
 contact:
   tibiofemoral:
-    # F = k A (thesis section 3.5 / 4.8). CALIBRATED against targets C2-C4 within the
-    # 0.6e8-4e8 N/m^2 range derived from the lenhart2015 cartilage (E = 5 MPa, nu = 0.45,
-    # h = 3-6 mm, width 20-60 mm), see README "Calibration".
+    # F = k A (thesis section 3.5 / 4.8). CALIBRATED against targets C2-C4: the low end of
+    # the 0.6e8-4e8 N/m^2 range derived from the lenhart2015 cartilage (E = 5 MPa, nu = 0.45,
+    # h = 3-6 mm, width 20-60 mm), which puts the femur mode lowest (68 Hz with ACL 5 %,
+    # linearised, still above the band of C2-C3); see docs/calibration.md.
     stiffness_n_per_m2: 0.6e8
     # Damping: elastic-foundation Hunt-Crossley line load k delta (1 + beta d(delta)/dt),
-    # i.e. a force k beta A v_n and a couple -k beta J omega_rel (README "Gentle start and
+    # i.e. a force k beta A v_n and a couple -k beta J omega_rel (docs/model.md "Gentle start and
     # contact damping") [s/m]; 0 = the thesis's undamped contact.
     damping_s_per_m: 0.0
   patellofemoral:
@@ -170,4 +171,4 @@ quadriceps:
   wrap_curve: femur_trochlea
   wrap_curve_u: [0.4, 0.9]
   # Default force table (knee flexion [deg], force [N]); its derivation is in its header.
-  force_table: quadriceps_force.csv
+  force_table: quadriceps_force_lenhart2015.csv

@@ -1,0 +1,93 @@
+"""The default knee behaves like a knee: physiological targets P1-P4 (docs/physiology.md).
+
+Asserted as properties of the default parameter set. The targets the default knee is known
+to miss (P2's ACLant isometry, PCLpos-PCLant order and 150 N cap; P4b's PCL-torn increase;
+docs/calibration.md says why) are asserted as far as they hold, so a change that makes
+them worse fails too.
+"""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from kneesim.study.check import check_physiology
+
+#: Bounds of the known misses [-, N, mm]: the current values with a margin, so that a
+#: regression is caught (docs/calibration.md has the figures).
+ACLANT_RANGE_MAX = 0.08
+FLEXION_FORCE_MAX_N = 400.0
+POSTERIOR_TORN_EXTRA_MIN_MM = 0.5
+
+
+@pytest.fixture(scope="module")
+def targets(knee):
+    return {t.target_id: t for t in check_physiology(knee)}
+
+
+def test_p1_seated_knee_is_not_clamped(targets):
+    p1 = targets["P1"]
+    assert p1.passed, p1.value
+    assert max(p1.figures["fibre_force_n"].values()) <= 100.0
+    assert p1.figures["contact_force_n"] <= 200.0
+
+
+def test_p2_bundle_functions_that_hold(targets):
+    parts = targets["P2"].figures["parts"]
+    assert parts["ACLpos slackens"]
+    assert parts["PCLant tightens"]
+    assert parts["LCL, PSCAP slacken"]
+
+
+def test_p2_known_misses_do_not_get_worse(targets):
+    figures = targets["P2"].figures
+    assert figures["aclant_range"] <= ACLANT_RANGE_MAX
+    assert figures["max_force_n"] <= FLEXION_FORCE_MAX_N
+
+
+def test_p3_contact_rolls_back_within_bounds(targets):
+    assert targets["P3"].passed, targets["P3"].value
+
+
+def test_p4a_lachman(targets):
+    p4a = targets["P4a"]
+    assert p4a.passed, p4a.value
+    assert 3.0 <= p4a.figures["intact_mm"] <= 10.0
+    assert p4a.figures["acl_torn_mm"] - p4a.figures["intact_mm"] >= 3.0
+
+
+def test_p4b_posterior_drawer(targets):
+    p4b = targets["P4b"]
+    assert p4b.figures["intact_mm"] <= 6.0
+    extra = p4b.figures["pcl_torn_mm"] - p4b.figures["intact_mm"]
+    assert extra >= POSTERIOR_TORN_EXTRA_MIN_MM
+
+
+def test_c1_ankle_reaction(targets):
+    assert targets["C1"].passed, targets["C1"].value
+
+
+@pytest.mark.slow
+def test_check_command_writes_every_target(tmp_path):
+    out = tmp_path / "check.json"
+    proc = subprocess.run(
+        [sys.executable, "-m", "kneesim", "check", "--static-only", "-o", str(out)],
+        capture_output=True, text=True, timeout=600,
+    )  # fmt: skip
+    assert proc.returncode in (0, 1), proc.stderr
+    report = json.loads(out.read_text())
+    ids = [t["target_id"] for t in report["targets"]]
+    assert ids == ["P1", "P2", "P3", "P4a", "P4b", "C1"]
+    # exit code 1 exactly when a target is missed
+    assert (proc.returncode == 1) == (not all(t["passed"] for t in report["targets"]))
+    assert "P4a" in proc.stdout
+
+
+def test_check_rejects_an_unknown_report_format(tmp_path):
+    proc = subprocess.run(
+        [sys.executable, "-m", "kneesim", "check", "--static-only", "-o", str(tmp_path / "x.txt")],
+        capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert proc.returncode == 2
+    assert ".json, .md or .csv" in proc.stderr
