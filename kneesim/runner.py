@@ -22,11 +22,11 @@ from kneesim.exercises.base import (
 )
 from kneesim.exercises.registry import get_exercise, load_scenario
 from kneesim.model.knee import resolve_strengths
-from kneesim.output.extension_sweep_results import is_extension_sweep, plot_extension_sweep
 from kneesim.output.hdf5 import open_for_reading
 from kneesim.output.provenance import provenance
 from kneesim.output.sweep_plots import plot_sweep
 from kneesim.output.sweep_results import is_sweep_result
+from kneesim.study.case_sweep import case_sweep_layout
 
 __all__ = ["Reporter", "RunSummary", "SilentReporter", "build_knee", "plot_result",
            "run_scenario", "solver_options"]  # fmt: skip
@@ -73,8 +73,9 @@ def plot_result(path: Path, output: Path | None = None) -> list[Path]:
     path = Path(path)
     if path.is_file() and is_sweep_result(path):
         return plot_sweep(path, output)
-    if path.is_file() and is_extension_sweep(path):
-        return plot_extension_sweep(path, output)
+    layout = case_sweep_layout(path) if path.is_file() else None
+    if layout is not None:
+        return layout.plot(path, output)
     base = Path(output) if output is not None else path.with_suffix(".png")
     with open_for_reading(path) as f:
         if f.attrs.get("format") != "kneesim-result":

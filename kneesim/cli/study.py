@@ -108,18 +108,16 @@ def _format_peaks(peaks: list[dict]) -> str:
     return ", ".join(parts) or "none"
 
 
-def print_extension_summary(summary) -> None:
-    """Knee-extension sweep: per case the time to full extension and the peak forces."""
-    table = Table(title="knee extension: time to full extension t_full \\[s], peak forces "
-                  "\\[N] of the ACL, PCL, tibio-femoral (TF) and patello-femoral (PF) "
-                  "contact")  # fmt: skip
-    for col in ("condition", "model", "status", "t_full", "ACL", "PCL", "TF", "PF"):
+def print_case_table(summary) -> None:
+    """Case-by-case sweep: the exercise's per-case table (e.g. the knee extension's time to
+    full extension and peak forces)."""
+    from rich.markup import escape
+
+    table = Table(title=escape(summary.table.title))
+    for col in summary.table.columns:
         table.add_column(col, no_wrap=True)
-    for row in summary.extension_rows:
-        t = f"{row['t_end_s']:.4g}" if row["reached_full_extension"] else "not reached"
-        peaks = [f"{row[k]:.1f}" if k in row else "-"
-                 for k in ("peak_ACL_n", "peak_PCL_n", "peak_tf_n", "peak_pf_n")]  # fmt: skip
-        table.add_row(row["condition"], row["model"], row["status"], t, *peaks)
+    for row in summary.table.rows:
+        table.add_row(*row)
     console.print(table)
     _print_failures(summary)
 
@@ -136,8 +134,8 @@ def _print_failures(summary) -> None:
 
 def print_sweep_summary(summary) -> None:
     """Peaks beside the linearised modes per condition and model; then the failures."""
-    if summary.extension_rows:
-        print_extension_summary(summary)
+    if summary.table is not None:
+        print_case_table(summary)
         return
     table = Table(title="resonances (peaks refined by quadratic interpolation) and "
                   "linearised modes")  # fmt: skip

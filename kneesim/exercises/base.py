@@ -21,7 +21,7 @@ What a subclass provides (``docs/adding-an-exercise.md`` walks through it):
 * optionally :meth:`Exercise.run` (a single run that is more than one solve, like the
   nervous leg's frequencies), :meth:`Exercise.describe`, :meth:`Exercise.status`,
   :meth:`Exercise.summary_row`, :meth:`Exercise.report`, :meth:`Exercise.solver_header`,
-  ``needs_patella`` and ``sweep_engine``.
+  ``needs_patella``, ``sweep_engine``, ``sweep_layout`` and ``sweep_models``.
 """
 
 from __future__ import annotations
@@ -40,6 +40,7 @@ from kneesim.config.scenario import ScenarioBase
 from kneesim.errors import KneesimUserError, SolverFailure
 from kneesim.model.integrate import SolverOptions
 from kneesim.model.knee import KneeModel, build_knee_model
+from kneesim.output.case_sweep_results import CaseSweepLayout
 from kneesim.output.hdf5 import atomic_h5
 from kneesim.output.results import write_header
 from kneesim.parameters import load_parameter_set, parameter_set_path
@@ -201,6 +202,12 @@ class Exercise:
     #: scenario's frequencies, seated equilibrium and modes per condition), ``"cases"``
     #: (conditions x models, one :meth:`solve` per case) or None (not sweepable).
     sweep_engine: ClassVar[str | None] = None
+    #: The file layout of a ``"cases"`` sweep: how a case is stored, the run-table columns
+    #: and the common grid the cases are compared on (the engine is the same for all).
+    sweep_layout: ClassVar[CaseSweepLayout | None] = None
+    #: Ligament models a sweep runs (None: any of ``sweep.models``); an exercise with one
+    #: ligament law (the quasi-static ones: elastic) names it and the others are left out.
+    sweep_models: ClassVar[tuple[str, ...] | None] = None
 
     # -- settings and checks ------------------------------------------------------------
 

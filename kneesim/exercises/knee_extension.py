@@ -57,6 +57,7 @@ from kneesim.model.kernel import QF_FLEXION, evaluate
 from kneesim.model.knee import KneeModel
 from kneesim.model.record import record_details, record_quadriceps
 from kneesim.output.extension_results import plot_knee_extension, write_knee_extension
+from kneesim.output.extension_sweep_results import EXTENSION_SWEEP_LAYOUT
 
 #: Patellar flexion per unit knee flexion of the initial guess [-] (ESTIMATE: in vivo the
 #: patella flexes about 0.6-0.7 degree per degree of knee flexion).
@@ -406,6 +407,7 @@ class KneeExtension(Exercise):
     result_group = "knee_extension"
     needs_patella = True
     sweep_engine = "cases"
+    sweep_layout = EXTENSION_SWEEP_LAYOUT
 
     def settings(self, scenario, source: str) -> KneeExtensionSettings:
         return extension_settings_from_block(scenario.knee_extension, source)

@@ -46,6 +46,7 @@ from kneesim.exercises.seated import StaticProbe
 from kneesim.model.knee import KneeModel
 from kneesim.output.plots import study_title
 from kneesim.output.quasistatic_results import plot_laxity, write_laxity
+from kneesim.output.quasistatic_sweep_results import LAXITY_SWEEP_LAYOUT
 
 #: Force of the KT-1000 arthrometer's clinical reading [N] (Daniel et al. 1985).
 KT1000_FORCE_N = 134.0
@@ -174,6 +175,10 @@ class Laxity(Exercise):
                             "a force along the tibial anterior axis at a held flexion "
                             "(Lachman, anterior and posterior drawer)"),)  # fmt: skip
     result_group = "laxity"
+    #: Swept case by case; elastic law only (quasi-static), so no ligament-model dimension.
+    sweep_engine = "cases"
+    sweep_layout = LAXITY_SWEEP_LAYOUT
+    sweep_models = ("elastic",)
 
     def settings(self, scenario, source: str) -> LaxityBlock:
         return scenario.laxity

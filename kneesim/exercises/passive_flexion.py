@@ -44,6 +44,7 @@ from kneesim.geometry.frames import rotation
 from kneesim.model.knee import KneeModel
 from kneesim.output.plots import study_title
 from kneesim.output.quasistatic_results import plot_passive_flexion, write_passive_flexion
+from kneesim.output.quasistatic_sweep_results import PASSIVE_FLEXION_SWEEP_LAYOUT
 
 #: Largest continuation sub-step [deg]; 1 deg converges in about 10 evaluations.
 MAX_CONTINUATION_STEP_DEG = 1.0
@@ -215,6 +216,10 @@ class PassiveFlexion(Exercise):
                             "quasi-statically, the tibia relaxed under a small compressive "
                             "load"),)  # fmt: skip
     result_group = "passive_flexion"
+    #: Swept case by case; elastic law only (quasi-static), so no ligament-model dimension.
+    sweep_engine = "cases"
+    sweep_layout = PASSIVE_FLEXION_SWEEP_LAYOUT
+    sweep_models = ("elastic",)
 
     def settings(self, scenario, source: str) -> PassiveFlexionBlock:
         return scenario.passive_flexion

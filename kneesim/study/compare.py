@@ -10,7 +10,9 @@ sweeps whose grids list the same cases in another order still compare:
 * single-run files (``kneesim run``): their frequency response per frequency, keyed by the
   run's deficiencies and ligament model;
 * knee-extension sweeps: per (condition, model) the status, the time the run stopped and
-  the peak ACL, PCL, tibio-femoral and patello-femoral forces.
+  the peak ACL, PCL, tibio-femoral and patello-femoral forces;
+* other case-by-case sweeps (passive flexion, laxity): per case the status, and every
+  common-grid value keyed by its coordinates (:func:`kneesim.study.case_sweep.case_sweep_values`).
 
 A numeric value agrees when ``|a - b| <= atol + rtol |b|`` (NaN agrees with NaN); phases
 are compared modulo 2 pi; text values (status) must be equal. A value present in only one
@@ -31,6 +33,7 @@ from kneesim.model.knee import FIBRE_NAMES
 from kneesim.output.extension_sweep_results import EXTENSION_SWEEP_FORMAT, extension_rows
 from kneesim.output.hdf5 import open_for_reading
 from kneesim.output.sweep_results import STATUS_NAMES, SWEEP_FORMAT, read_sweep
+from kneesim.study.case_sweep import case_sweep_layout, case_sweep_values
 from kneesim.study.schema import condition_label
 
 DEFAULT_RTOL = 1e-6
@@ -147,6 +150,8 @@ def comparable_values(path: Path) -> dict[tuple[str, Key], float | str]:
         return _sweep_values(path)
     if fmt == EXTENSION_SWEEP_FORMAT:
         return _extension_sweep_values(path)
+    if case_sweep_layout(path) is not None:
+        return case_sweep_values(path)
     raise KneesimUserError("not a kneesim result or sweep file", source=str(path))
 
 

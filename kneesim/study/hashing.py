@@ -18,6 +18,8 @@ import json
 from collections.abc import Sequence
 from typing import Any
 
+from pydantic import BaseModel
+
 import kneesim
 from kneesim._cache import package_digest
 from kneesim.model.integrate import SolverOptions
@@ -65,6 +67,13 @@ def strengths_hash(knee_hash: str, strengths: Sequence[float]) -> str:
     })  # fmt: skip
 
 
+def _fields(settings: Any) -> dict[str, Any]:
+    """The fields of a case's settings: a dataclass, or a pydantic block (quasi-static)."""
+    if isinstance(settings, BaseModel):
+        return settings.model_dump()
+    return dataclasses.asdict(settings)
+
+
 def case_hash(
     condition: str, model: str, settings: Any, options: SolverOptions,
     save_histories: bool,
@@ -72,7 +81,7 @@ def case_hash(
     """Hash of one case's resolved inputs (see the module docstring)."""
     return _digest({
         "condition": condition, "model": model,
-        "settings": {k: repr(v) for k, v in dataclasses.asdict(settings).items()},
+        "settings": {k: repr(v) for k, v in _fields(settings).items()},
         "options": {k: repr(v) for k, v in dataclasses.asdict(options).items()},
         "save_histories": bool(save_histories),
     })  # fmt: skip

@@ -1,7 +1,7 @@
 """What every sweep runner shares: execution settings, progress reporting, the summary.
 
-Both grids (the nervous-leg frequency sweep, :mod:`kneesim.study.sweep`, and the
-knee-extension sweep, :mod:`kneesim.study.extension_sweep`) run on these.
+Both engines (the nervous-leg frequency sweep, :mod:`kneesim.study.sweep`, and the
+case-by-case sweep, :mod:`kneesim.study.case_sweep`) run on these.
 """
 
 from __future__ import annotations
@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Protocol
 
 from kneesim.model.knee import KneeModel
+from kneesim.output.case_sweep_results import SummaryTable
 from kneesim.study.executors import Executor, make_executor
 from kneesim.study.schema import Execution
 
@@ -65,7 +66,7 @@ class SweepSummary:
     conditions: tuple[str, ...] = ()
     models: tuple[str, ...] = ()
     linearisation: str = "describing"
-    extension_rows: list[dict] = field(default_factory=list)  # knee-extension sweeps
+    table: SummaryTable | None = None  # case-by-case sweeps: the exercise's per-case table
 
     @property
     def failed(self) -> bool:

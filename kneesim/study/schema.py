@@ -258,7 +258,8 @@ def with_overrides(
         if not ligaments or not strengths:
             raise KneesimUserError("give --ligament and --strength together, e.g. "
                                    "--ligament ACL --strength 0.05", key="--ligament")  # fmt: skip
-        fractions = parse_strengths(strengths)
+        # each strength once: ``-l ACL -s 0 -l PCL -s 0`` is ACL torn and PCL torn
+        fractions = list(dict.fromkeys(parse_strengths(strengths)))
         sweep["conditions"] = [{"deficiencies": {lig: s}} for lig in ligaments for s in fractions]
     if frequencies_hz is not None:
         data["excitation"]["frequencies_hz"] = frequencies_hz

@@ -12,7 +12,8 @@ Flow (no maths, no printing; a reporter displays progress):
 6. analyse: resonance peaks per condition and model, the modes table; final status.
 
 That is the ``frequency_response`` engine; exercises swept case by case (``sweep_engine =
-"cases"``, e.g. the knee extension) run on :mod:`kneesim.study.extension_sweep`.
+"cases"``: the knee extension, passive flexion, laxity) run on
+:mod:`kneesim.study.case_sweep`, each with its own file layout.
 :func:`run_sweep` picks the engine the scenario's exercise declares.
 """
 
@@ -41,7 +42,7 @@ from kneesim.output.sweep_results import (
     write_cases,
     write_condition,
 )
-from kneesim.study.extension_sweep import case_grid_shape, run_extension_sweep
+from kneesim.study.case_sweep import case_grid_shape, run_case_sweep
 from kneesim.study.grid import CaseSpec, SweepGrid, build_grid
 from kneesim.study.running import (
     POLL_INTERVAL_S,
@@ -291,7 +292,7 @@ def frequency_grid_shape(scenario: SweepScenario, source: str) -> tuple[str, int
 #: how to describe its grid.
 ENGINES = {
     "frequency_response": (run_frequency_sweep, frequency_grid_shape),
-    "cases": (run_extension_sweep, case_grid_shape),
+    "cases": (run_case_sweep, case_grid_shape),
 }
 
 

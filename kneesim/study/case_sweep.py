@@ -1,16 +1,20 @@
-"""Sweeps of the knee-extension exercise: ligament conditions x ligament models.
+"""The ``"cases"`` sweep engine: ligament conditions x ligament models, one solve per case.
 
 The same sweep scenario as the nervous-leg grid (``sweep.conditions``, ``sweep.models``,
-``sweep.execution``), with ``exercise: knee_extension`` and the base scenario's
-``knee_extension`` block shared by every case. Each case solves its own starting
-equilibrium (the knee differs per condition) and runs to full extension in a worker; the
-file is rewritten atomically after every finished case, so an interrupted sweep keeps what
-it finished. ``kneesim sweep --scenario knee_extension.yaml --ligament ACL --strength 0.05``
-runs the intact reference and the ACL-deficient knee, elastic and viscoelastic.
+``sweep.execution``), with the base scenario's exercise block shared by every case. Each
+case is one :meth:`~kneesim.exercises.base.Exercise.solve` in a worker (the knee extension
+solves its own starting equilibrium there); the file is rewritten atomically after every
+finished case, so an interrupted sweep keeps what it finished, and ``--resume`` copies the
+finished cases of an earlier file by their case hash. A failed case is recorded and the
+others go on.
 
-Cases are compared on a common knee-flexion grid (the start flexion to 0 in 1 degree
-steps): each series is read at the first time the knee passes each angle
-(:mod:`kneesim.output.extension_sweep_results`).
+The exercise supplies the file layout (``sweep_layout``, a
+:class:`~kneesim.output.case_sweep_results.CaseSweepLayout`): how a case is stored, its
+run-table columns and the common grid the cases are compared on (the knee extension: its
+knee-flexion grid; passive flexion: its flexion angles; laxity: its force steps). An
+exercise with one ligament law (``sweep_models``, e.g. the quasi-static exercises, which
+use the elastic law) runs only those of ``sweep.models``: the viscoelastic model of the
+default ``both`` is left out, and a grid with none of them is a user error.
 """
 
 from __future__ import annotations
@@ -19,22 +23,27 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+import h5py
 import numpy as np
 import yaml
 
-from kneesim.exercises.base import build_knee, solver_options
-from kneesim.exercises.registry import get_exercise
+from kneesim.errors import KneesimUserError
+from kneesim.exercises.base import Exercise, build_knee, solver_options
+from kneesim.exercises.registry import EXERCISES, get_exercise
 from kneesim.model.integrate import SolverOptions
 from kneesim.model.knee import KneeModel, resolve_strengths
-from kneesim.output.extension_sweep_results import (
+from kneesim.output.case_sweep_results import (
+    CaseSweepLayout,
     copy_finished_cases,
-    create_extension_sweep_file,
-    extension_rows,
-    finish_extension_sweep_file,
+    create_case_sweep_file,
+    finish_case_sweep_file,
     finished_hashes,
+    grid_values_by_key,
     previous_cases,
-    write_extension_case,
+    summary_table,
+    write_case,
 )
+from kneesim.output.hdf5 import has_format
 from kneesim.output.provenance import provenance
 from kneesim.study.grid import resolved_conditions
 from kneesim.study.hashing import case_hash, knee_fingerprint, strengths_hash
@@ -44,7 +53,7 @@ from kneesim.study.worker import STATUS_FAILED, STATUS_OK, ExerciseTask
 
 
 @dataclass(frozen=True)
-class ExtensionCase:
+class SweepCase:
     """One case: a condition under one ligament model."""
 
     task: ExerciseTask
@@ -55,19 +64,34 @@ class ExtensionCase:
 
 
 @dataclass(frozen=True)
-class ExtensionGrid:
+class CaseGrid:
     """The resolved grid and the knee it runs on."""
 
+    exercise: Exercise
     knee: KneeModel
     parameters_yaml: str
     labels: tuple[str, ...]
     strengths: np.ndarray  # (condition, fibre)
     models: tuple[str, ...]
     options: dict[str, SolverOptions]  # per ligament model
-    cases: tuple[ExtensionCase, ...]
+    cases: tuple[SweepCase, ...]
 
 
-def extension_grid(scenario: SweepScenario, source: str) -> ExtensionGrid:
+def sweep_models(exercise: Exercise, scenario: SweepScenario, source: str) -> tuple[str, ...]:
+    """The ligament models of the grid: ``sweep.models``, less those the exercise has not."""
+    models = tuple(scenario.sweep.models)
+    if exercise.sweep_models is None:
+        return models
+    kept = tuple(m for m in models if m in exercise.sweep_models)
+    if not kept:
+        raise KneesimUserError(f"the {exercise.title} uses the {', '.join(exercise.sweep_models)}"
+                               f" ligament law only; set sweep.models (--model) to "
+                               f"{exercise.sweep_models[0]} or leave it out", source=source,
+                               key="sweep.models")  # fmt: skip
+    return kept
+
+
+def case_grid(scenario: SweepScenario, source: str) -> CaseGrid:
     """Conditions x models of a case-by-case sweep (builds the knee once)."""
     base = scenario.base_scenario()
     exercise = get_exercise(base.exercise, source)
@@ -75,7 +99,7 @@ def extension_grid(scenario: SweepScenario, source: str) -> ExtensionGrid:
     settings = exercise.settings(base, source)
     exercise.check_knee(knee, source)
     fingerprint = knee_fingerprint(knee, parameters_yaml)
-    models = tuple(scenario.sweep.models)
+    models = sweep_models(exercise, scenario, source)
     options = {model: solver_options(base, model) for model in models}
     labels, strengths_of, cases = [], [], []
     for c, spec in enumerate(resolved_conditions(scenario, source)):
@@ -92,18 +116,18 @@ def extension_grid(scenario: SweepScenario, source: str) -> ExtensionGrid:
                 strengths=strengths, viscoelastic=model == "viscoelastic", settings=settings,
                 options=options[model],
             )  # fmt: skip
-            cases.append(ExtensionCase(task, f"case_{index:04d}", c, m, f"{spec.label}, {model}"))
-    return ExtensionGrid(knee, parameters_yaml, tuple(labels), np.array(strengths_of), models,
+            cases.append(SweepCase(task, f"case_{index:04d}", c, m, f"{spec.label}, {model}"))
+    return CaseGrid(exercise, knee, parameters_yaml, tuple(labels), np.array(strengths_of), models,
                          options, tuple(cases))  # fmt: skip
 
 
 def case_grid_shape(scenario: SweepScenario, source: str) -> tuple[str, int]:
     """``kneesim validate``'s description of the grid, and its number of cases."""
-    grid = extension_grid(scenario, source)
+    grid = case_grid(scenario, source)
     return f"{len(grid.labels)} conditions x {len(grid.models)} models", len(grid.cases)
 
 
-def _header(scenario: SweepScenario, grid: ExtensionGrid) -> dict:
+def _header(scenario: SweepScenario, grid: CaseGrid) -> dict:
     solver = {}
     for model, opts in grid.options.items():
         solver.update({f"{model}_integrator": opts.method, f"{model}_rtol": opts.rtol,
@@ -115,21 +139,22 @@ def _header(scenario: SweepScenario, grid: ExtensionGrid) -> dict:
     }  # fmt: skip
 
 
-def run_extension_sweep(scenario: SweepScenario, source: Path | str, output: Path | None,
+def run_case_sweep(scenario: SweepScenario, source: Path | str, output: Path | None,
                         execution: ExecutionSettings, reporter: SweepReporter,
                         resume: bool = False) -> SweepSummary:  # fmt: skip
-    """Run every case and write the extension-sweep file; returns its summary.
+    """Run every case and write the sweep file of the exercise's layout; returns its summary.
 
     With ``resume``, the cases of an earlier file at the output path whose hash matches and
     whose status is ok are copied instead of run.
     """
     start = time.perf_counter()
     source = str(source)
-    grid = extension_grid(scenario, source)
+    grid = case_grid(scenario, source)
+    layout = grid.exercise.sweep_layout
     cases = grid.cases
     out = Path(output) if output is not None else Path(scenario.output.path)
-    previous = previous_cases(out) if resume else None
-    finished = finished_hashes(previous) if previous is not None else {}
+    previous = previous_cases(out, layout) if resume else None
+    finished = finished_hashes(previous, layout) if previous is not None else {}
     reused = [(c.case_id, finished[c.task.hash]) for c in cases if c.task.hash in finished]
     executor = execution.make_executor(grid.knee, scenario.sweep.execution)
     by_index = {case.task.index: case for case in cases}
@@ -138,13 +163,13 @@ def run_extension_sweep(scenario: SweepScenario, source: Path | str, output: Pat
                            executor=executor.description, conditions=grid.labels,
                            models=grid.models)  # fmt: skip
     try:
-        create_extension_sweep_file(out, _header(scenario, grid), grid.labels, grid.strengths,
-                                    grid.models,
-                                    [(c.case_id, c.task.hash, c.condition_index, c.model_index)
-                                     for c in cases])  # fmt: skip
+        create_case_sweep_file(out, layout, _header(scenario, grid), grid.labels,
+                               grid.strengths, grid.models,
+                               [(c.case_id, c.task.hash, c.condition_index, c.model_index)
+                                for c in cases])  # fmt: skip
         created = True
         if previous is not None:
-            copy_finished_cases(out, previous, reused)
+            copy_finished_cases(out, layout, previous, reused)
         reporter.started(len(cases), len(reused), executor.description)
         for case in cases:
             if case.task.hash not in finished:
@@ -152,7 +177,7 @@ def run_extension_sweep(scenario: SweepScenario, source: Path | str, output: Pat
         while executor.pending:
             for record in executor.wait(POLL_INTERVAL_S):
                 case = by_index[record.index]
-                write_extension_case(out, case.case_id, record)
+                write_case(out, layout, case.case_id, record)
                 done += 1
                 if record.status != STATUS_OK:
                     failed += 1
@@ -168,6 +193,27 @@ def run_extension_sweep(scenario: SweepScenario, source: Path | str, output: Pat
         summary.n_failed = failed + (len(cases) - done)
         summary.wall_time_s = time.perf_counter() - start
         if created:
-            finish_extension_sweep_file(out, status, summary.wall_time_s)
-            summary.extension_rows = extension_rows(out)
+            finish_case_sweep_file(out, layout, status, summary.wall_time_s)
+            summary.table = summary_table(out, layout)
     return summary
+
+
+def case_sweep_layout(path: Path) -> CaseSweepLayout | None:
+    """The layout of a case-by-case sweep file (from its ``format`` and ``exercise``), or
+    None if ``path`` is not one."""
+    for exercise in EXERCISES.values():
+        layout = exercise.sweep_layout
+        if layout is not None and has_format(path, layout.format):
+            with h5py.File(path, "r") as f:
+                if f.attrs.get("exercise") == exercise.name and layout.group in f:
+                    return layout
+    return None
+
+
+def case_sweep_values(path: Path) -> dict:
+    """The compared values of a case-by-case sweep file (``kneesim compare``): every
+    common-grid value and case status, keyed by coordinates; a user error if none."""
+    layout = case_sweep_layout(path)
+    if layout is None:
+        raise KneesimUserError("not a kneesim case-by-case sweep file", source=str(path))
+    return grid_values_by_key(path, layout)

@@ -1,0 +1,349 @@
+"""HDF5 layout of a case-by-case sweep (conditions x ligament models), for any exercise.
+
+An exercise that is swept case by case (``sweep_engine = "cases"``) hands the engine a
+:class:`CaseSweepLayout`: its group and format names, how one case is stored (its
+single-run writer), its extra run-table columns, and its common grid (the coordinate the
+cases are compared on and the series read onto it). The file::
+
+    /                      attrs format (the layout's), status running | ok | failed |
+                           interrupted, wall_time_s, exercise, provenance; text datasets
+                           scenario and parameters
+    /<group>
+        condition, model, fibre (+ the layout's other scales): dimension scales
+        strength(condition, fibre)       [1]
+        runs/   one row per case: case_id, hash, condition_index, model_index, status,
+                message, the layout's columns, wall_time [s], worker, reused (1: copied by
+                --resume from the earlier file, matched by the case hash)
+        cases/<case_id>                  the case in the exercise's single-run layout
+        <grid dim>                       the common grid (dimension scale)
+        <series>(condition[, model], <grid dim>, ...)   NaN where a case did not finish
+
+With ``model_dim`` False (exercises with one ligament law, e.g. the quasi-static ones) the
+grid arrays have no model dimension. Every dataset has a ``units`` attribute and every
+write goes through :func:`kneesim.output.hdf5.atomic_h5`, so an interrupted sweep leaves a
+valid file with every case finished before the interruption.
+"""
+
+from __future__ import annotations
+
+import io
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import h5py
+import numpy as np
+
+from kneesim.anatomy import FIBRE_NAMES
+from kneesim.errors import KneesimUserError
+from kneesim.output.hdf5 import (
+    atomic_h5,
+    open_for_reading,
+    string_array,
+    write,
+    write_dims,
+    write_scale,
+)
+from kneesim.output.results import write_header
+
+#: The run-table columns every layout has, before and after the layout's own.
+COMMON_ROW_FIELDS = ("status", "message")
+TRAILING_ROW_FIELDS = ("wall_time", "worker")
+
+
+@dataclass(frozen=True)
+class RunColumn:
+    """A run-table column of a layout: name, units, value before the case finished, text,
+    and how to get it from a result."""
+
+    name: str
+    units: str
+    pending: Any
+    description: str
+    get: Callable[[Any], Any]
+
+
+@dataclass(frozen=True)
+class GridSeries:
+    """A series on the common grid: its name, the dataset of a case it comes from, units,
+    the dimensions after the grid's and a description."""
+
+    name: str
+    source: str
+    units: str
+    dims: tuple[str, ...]
+    description: str = ""
+
+
+@dataclass(frozen=True)
+class SummaryTable:
+    """The per-case table printed after a sweep (cells already formatted)."""
+
+    title: str
+    columns: tuple[str, ...]
+    rows: tuple[tuple[str, ...], ...]
+
+
+@dataclass(frozen=True)
+class Scale:
+    """A dimension scale of the sweep group besides ``condition`` and ``model``."""
+
+    name: str
+    values: Any
+    units: str
+    description: str = ""
+
+
+@dataclass(frozen=True)
+class CaseSweepLayout:
+    """What an exercise swept case by case stores (module docstring)."""
+
+    #: How messages name the sweep ("knee-extension").
+    title: str
+    #: The file's ``format`` attribute and the group holding the sweep.
+    format: str
+    group: str
+    #: Stores one result in a case group (the single-run layout).
+    write_case: Callable[[h5py.Group, Any], None]
+    #: Run-table columns after ``status`` and ``message``.
+    run_columns: tuple[RunColumn, ...]
+    #: Dimension scales written with the file (``fibre`` among them).
+    scales: tuple[Scale, ...]
+    #: The common grid: name, units, description of its scale.
+    grid_dim: str
+    grid_units: str
+    grid_description: str
+    #: The grid from the finished case groups (None: no case has it yet).
+    grid_values: Callable[[h5py.Group], np.ndarray | None]
+    #: The series of one finished case on the grid, by series name.
+    on_grid: Callable[[h5py.Group, np.ndarray], dict[str, np.ndarray]]
+    series: tuple[GridSeries, ...]
+    #: Whether the grid arrays have a ``model`` dimension.
+    model_dim: bool
+    #: The summary table of a finished file's sweep group.
+    summary_table: Callable[[h5py.Group], SummaryTable]
+    #: Figures of a sweep file (path, output base or None) -> PNG paths.
+    plot: Callable[[Path, Path | None], list[Path]]
+
+    def row_fields(self) -> tuple[str, ...]:
+        """Run-table fields a finished case fills (copied by ``--resume``)."""
+        return (*COMMON_ROW_FIELDS, *(c.name for c in self.run_columns), *TRAILING_ROW_FIELDS)
+
+    def lead_dims(self) -> tuple[str, ...]:
+        """The dimensions before the grid's."""
+        return ("condition", "model") if self.model_dim else ("condition",)
+
+
+def create_case_sweep_file(path: Path, layout: CaseSweepLayout, header: dict, labels,
+                           strengths, models,
+                           cases: list[tuple[str, str, int, int]]) -> None:  # fmt: skip
+    """The file before any case has finished: coordinates and a pending run table."""
+    with atomic_h5(path) as f:
+        write_header(f, **header)
+        f.attrs["format"] = layout.format
+        f.attrs["status"] = "running"
+        g = f.create_group(layout.group)
+        write_scale(g, "condition", string_array(labels), "1")
+        write_scale(g, "model", string_array(models), "1")
+        for scale in layout.scales:
+            write_scale(g, scale.name, scale.values, scale.units, scale.description)
+        write_dims(g, "strength", strengths, "1", (g["condition"], g["fibre"]),
+                        "strength fraction")  # fmt: skip
+        runs = g.create_group("runs")
+        n = len(cases)
+        write(runs, "case_id", string_array(c[0] for c in cases), "1")
+        write(runs, "hash", string_array(c[1] for c in cases), "1")
+        write(runs, "condition_index", np.array([c[2] for c in cases]), "1")
+        write(runs, "model_index", np.array([c[3] for c in cases]), "1")
+        write(runs, "status", string_array(["pending"] * n), "1")
+        write(runs, "message", string_array([""] * n), "1")
+        for col in layout.run_columns:
+            write(runs, col.name, np.full(n, col.pending), col.units, col.description)
+        write(runs, "wall_time", np.full(n, np.nan), "s")
+        write(runs, "worker", string_array([""] * n), "1")
+        write(runs, "reused", np.zeros(n, dtype=np.int8), "1", "taken from --resume")
+        g.create_group("cases")
+
+
+def write_case(path: Path, layout: CaseSweepLayout, case_id: str, record) -> None:
+    """Add one finished case (an ``ExerciseRecord``) and its run-table row."""
+    with atomic_h5(path, "a") as f:
+        g = f[layout.group]
+        row = list(g["runs/case_id"].asstr()[:]).index(case_id)
+        case = g["cases"].create_group(case_id)
+        if record.result is not None:
+            layout.write_case(case, record.result)
+        case.attrs["status"], case.attrs["message"] = record.status, record.message
+        runs = g["runs"]
+        runs["status"][row], runs["message"][row] = record.status, record.message
+        runs["wall_time"][row], runs["worker"][row] = record.wall_time_s, record.worker
+        if record.result is not None:
+            for col in layout.run_columns:
+                runs[col.name][row] = col.get(record.result)
+
+
+def is_case_sweep(path: Path, layout: CaseSweepLayout) -> bool:
+    """Whether ``path`` is a readable sweep file of ``layout``."""
+    try:
+        with h5py.File(path, "r") as f:
+            return f.attrs.get("format") == layout.format and layout.group in f
+    except OSError:
+        return False
+
+
+def previous_cases(path: Path, layout: CaseSweepLayout) -> h5py.File | None:
+    """An earlier sweep file of ``layout`` at ``path``, read into memory (for ``--resume``).
+
+    In memory, so the new file can replace it on disk while finished cases are copied over.
+    None if there is no file; a user error if it is not a sweep of this layout.
+    """
+    path = Path(path)
+    if not path.exists():
+        return None
+    if not is_case_sweep(path, layout):
+        raise KneesimUserError(f"--resume needs an earlier kneesim {layout.title} sweep file "
+                               "here; remove it or choose another -o", source=str(path))
+    return h5py.File(io.BytesIO(path.read_bytes()), "r")
+
+
+def finished_hashes(previous: h5py.File, layout: CaseSweepLayout) -> dict[str, int]:
+    """Row of every case with status ok in an earlier file, by case hash."""
+    runs = previous[layout.group]["runs"]
+    ids, cases = runs["case_id"].asstr()[:], previous[layout.group]["cases"]
+    return {h: row for row, h in enumerate(runs["hash"].asstr()[:])
+            if runs["status"].asstr()[row] == "ok" and ids[row] in cases}  # fmt: skip
+
+
+def copy_finished_cases(path: Path, layout: CaseSweepLayout, previous: h5py.File,
+                        reused: list[tuple[str, int]]) -> None:  # fmt: skip
+    """Copy cases ``(new case_id, row in the earlier file)`` and their run-table rows."""
+    if not reused:
+        return
+    with atomic_h5(path, "a") as f:
+        group, old = f[layout.group], previous[layout.group]
+        runs, old_runs = group["runs"], old["runs"]
+        new_ids = list(runs["case_id"].asstr()[:])
+        for case_id, old_row in reused:
+            old_id = old_runs["case_id"].asstr()[old_row]
+            previous.copy(old["cases"][old_id], group["cases"], name=case_id)
+            row = new_ids.index(case_id)
+            for name in layout.row_fields():
+                runs[name][row] = old_runs[name][old_row]
+            runs["reused"][row] = 1
+
+
+def finish_case_sweep_file(path: Path, layout: CaseSweepLayout, status: str,
+                           wall_time_s: float) -> None:  # fmt: skip
+    """The grid arrays from the finished cases, then the final status."""
+    with atomic_h5(path, "a") as f:
+        g = f[layout.group]
+        runs, cases = g["runs"], g["cases"]
+        grid = layout.grid_values(cases)
+        if grid is not None:
+            write_scale(g, layout.grid_dim, grid, layout.grid_units, layout.grid_description)
+            lead = tuple(len(g[d]) for d in layout.lead_dims())
+            arrays = {s.name: np.full(lead + (len(grid),) + tuple(len(g[d]) for d in s.dims),
+                                      np.nan) for s in layout.series}  # fmt: skip
+            for row, case_id in enumerate(runs["case_id"].asstr()[:]):
+                if case_id in cases and len(cases[case_id]) > 0:  # a result was stored
+                    c, m = int(runs["condition_index"][row]), int(runs["model_index"][row])
+                    at = (c, m) if layout.model_dim else (c,)
+                    for name, values in layout.on_grid(cases[case_id], grid).items():
+                        arrays[name][at] = values
+            for s in layout.series:
+                dims = (*layout.lead_dims(), layout.grid_dim, *s.dims)
+                write_dims(g, s.name, arrays[s.name], s.units, [g[d] for d in dims],
+                           s.description)  # fmt: skip
+        f.attrs["status"] = status
+        f.attrs["wall_time_s"] = wall_time_s
+
+
+def summary_table(path: Path, layout: CaseSweepLayout) -> SummaryTable:
+    """The layout's summary table of the sweep file at ``path``."""
+    with open_for_reading(path) as f:
+        return layout.summary_table(f[layout.group])
+
+
+# ------------------------------------------------------------------------------------------
+# Helpers for exercises whose cases all run on the same points (the quasi-static ones)
+# ------------------------------------------------------------------------------------------
+
+#: Points of two cases are the same grid within this much [units of the grid]: the angles
+#: and forces come from the same settings, so they agree to round-off.
+SAME_GRID_ATOL = 1e-12
+
+
+def grid_of_first_case(name: str) -> Callable[[h5py.Group], np.ndarray | None]:
+    """A ``grid_values`` that takes the coordinate ``name`` of the first case holding it."""
+
+    def grid_values(cases: h5py.Group) -> np.ndarray | None:
+        for case_id in cases:
+            if name in cases[case_id]:
+                return cases[case_id][name][:]
+        return None
+
+    return grid_values
+
+
+def same_points(name: str, series: tuple[GridSeries, ...]):
+    """An ``on_grid`` for cases run on the grid's points: each series copied as stored.
+
+    A case whose coordinate ``name`` is not the grid (other settings) gives NaN.
+    """
+
+    def on_grid(case: h5py.Group, grid: np.ndarray) -> dict[str, np.ndarray]:
+        own = case[name][:]
+        same = own.shape == grid.shape and np.allclose(own, grid, rtol=0, atol=SAME_GRID_ATOL)
+        out = {}
+        for s in series:
+            data = case[s.source][:]
+            out[s.name] = data if same else np.full(data.shape, np.nan)
+        return out
+
+    return on_grid
+
+
+def fibre_scale(description: str = "") -> Scale:
+    """The ``fibre`` dimension scale (Table 4 order)."""
+    return Scale("fibre", string_array(FIBRE_NAMES), "1", description)
+
+
+def format_grid_key(value: float, units: str) -> str:
+    """A grid point as a compare key: radians shown in degrees (``15 deg``), else ``134 N``."""
+    if units == "rad":
+        return f"{np.degrees(value):.9g} deg"
+    return f"{value:.9g} {units}"
+
+
+def grid_values_by_key(path: Path, layout: CaseSweepLayout) -> dict[tuple[str, tuple], Any]:
+    """Every grid value and case status of a sweep file, keyed by its coordinates.
+
+    Keys: ``(series, (condition[, model], grid point, fibre | component ...))`` and
+    ``("status", (condition, model))``; so two files whose grids list the cases in another
+    order still compare. A user error if no case finished (nothing to compare).
+    """
+    out: dict[tuple[str, tuple], Any] = {}
+    with open_for_reading(path) as f:
+        g = f[layout.group]
+        runs = g["runs"]
+        conditions, models = g["condition"].asstr()[:], g["model"].asstr()[:]
+        for row in range(len(runs["case_id"])):
+            key = (conditions[int(runs["condition_index"][row])],
+                   models[int(runs["model_index"][row])])  # fmt: skip
+            out[("status", key)] = runs["status"].asstr()[row]
+        if layout.grid_dim not in g:
+            raise KneesimUserError(f"no finished case to compare in this {layout.title} sweep",
+                                   source=str(path))  # fmt: skip
+        labels = {"condition": list(conditions), "model": list(models),
+                  layout.grid_dim: [format_grid_key(v, layout.grid_units)
+                                    for v in g[layout.grid_dim][:]]}  # fmt: skip
+        for s in layout.series:
+            for d in s.dims:
+                labels[d] = [x.decode() if isinstance(x, bytes) else str(x) for x in g[d][:]]
+            dims = (*layout.lead_dims(), layout.grid_dim, *s.dims)
+            data = g[s.name][:]
+            for index in np.ndindex(data.shape):
+                key = tuple(labels[d][i] for d, i in zip(dims, index, strict=True))
+                out[(s.name, key)] = float(data[index])
+    return out
