@@ -255,7 +255,7 @@ def sweep(
         "--save-histories", help="store full time histories of every case")] = False,
 ) -> None:  # fmt: skip
     """Ligament-deficiency x ligament-model sweep: of the nervous-leg test over frequencies,
-    or of the knee extension with --scenario scenarios/knee_extension.yaml."""
+    or of the knee extension, passive flexion or a laxity test with --scenario."""
     from kneesim.study.sweep import ExecutionSettings
 
     try:
