@@ -1,9 +1,9 @@
 """kneesim benchmarks (``make bench``): medians of repeated runs, printed and saved as JSON.
 
-Targets (issue 2): right-hand side < 30 us per evaluation; a 1-s viscoelastic nervous-leg
-simulation at 40 Hz < 0.3 s of wall time after compilation. Issue 4: a full knee extension
-(90 to 0 deg) < 10 s of wall time. Timings are reported, never
-asserted (they belong in the README, not in tests).
+Measured on the default knee, each integrator at its default tolerances. Targets: the
+right-hand side < 30 us per evaluation; a 1-s viscoelastic nervous-leg simulation at 40 Hz
+< 0.3 s of wall time after compilation; a full knee extension (90 to 0 deg) < 10 s of wall
+time. Timings are reported, never asserted (docs/speed.md has the figures).
 """
 
 from __future__ import annotations
@@ -20,6 +20,7 @@ from statistics import median
 import numba
 import numpy as np
 
+from kneesim.config.scenario import DEFAULT_TOLERANCES
 from kneesim.exercises.knee_extension import (
     KneeExtensionSettings,
     knee_extension_model,
@@ -44,6 +45,7 @@ import numpy as np
 from kneesim.model.knee import build_knee_model, resolve_strengths
 from kneesim.parameters import load_parameter_set
 from kneesim.exercises.seated import solve_seated_equilibrium
+from kneesim.config.scenario import DEFAULT_TOLERANCES
 from kneesim.exercises.knee_extension import (
     KneeExtensionSettings,
     knee_extension_model,
@@ -147,15 +149,18 @@ def main() -> None:
 
     for visco, label in ((True, "viscoelastic"), (False, "elastic")):
         m = nervous_leg_model(knee, strengths, visco, eq, st)
-        for method, rtol, atol in (("rosenbrock23", 1e-3, 1e-6), ("dopri5", 1e-6, 1e-9)):
+        for method in ("rosenbrock23", "dopri5"):
+            rtol, atol = DEFAULT_TOLERANCES[method]
             options = SolverOptions(rtol=rtol, atol=atol, method=method)
             run_nervous_leg(m, eq, st, options)
             figures[f"sim_1s_40Hz_{label}_{method}_s"] = timed(
                 lambda m=m, o=options: run_nervous_leg(m, eq, st, o), repeats=3)
     extension_figures(knee, strengths, figures)
-    seg = integrate(model.data, scratch, 0.0, y, np.array([1.0]),
-                    SolverOptions(rtol=1e-3, atol=1e-6, method="rosenbrock23"))  # fmt: skip
-    figures["steps_1s_40Hz_viscoelastic_rosenbrock23"] = seg.n_accepted
+    for method in ("rosenbrock23", "dopri5"):
+        rtol, atol = DEFAULT_TOLERANCES[method]
+        seg = integrate(model.data, scratch, 0.0, y, np.array([1.0]),
+                        SolverOptions(rtol=rtol, atol=atol, method=method))  # fmt: skip
+        figures[f"steps_1s_40Hz_viscoelastic_{method}"] = seg.n_accepted
 
     OUT.parent.mkdir(exist_ok=True)
     OUT.write_text(json.dumps(figures, indent=1) + "\n")

@@ -41,7 +41,7 @@ def test_inputs_and_provenance_are_embedded(result):
         assert scenario["excitation"]["frequencies_hz"] == [30.0]
         for key in ("kneesim_version", "git_commit", "numpy_version", "scipy_version"):
             assert f.attrs[key]
-        assert f["provenance"].attrs["solver_integrator"] == "rosenbrock23"
+        assert f["provenance"].attrs["solver_integrator"] == "dopri5"  # auto, both models
         case = f["cases/case_000"]
         assert case.attrs["solver_n_rhs"] > 0 and case.attrs["solver_wall_time_s"] > 0
         assert case["fibres/force"].shape[1] == 10

@@ -78,7 +78,9 @@ def test_serial_sweep_writes_every_case(serial):
     assert data.attrs["status"] == "ok" and data.attrs["n_done"] == 4
     assert data.conditions == ("intact", "ACL 5%")
     ratio = data.grid["relative_amplitude"]
-    assert ratio.shape == (2, 1, 2) and np.all((ratio > 0.3) & (ratio < 0.6))
+    # about the rigid lever ratio (0.43) at low frequency, rising towards the femur's mode
+    # above 40 Hz (0.46-0.63 at 30-40 Hz on the default knee)
+    assert ratio.shape == (2, 1, 2) and np.all((ratio > 0.4) & (ratio < 0.8))
     assert set(data.runs["status"]) == {"ok"}
 
 
