@@ -10,8 +10,9 @@ from typing import Annotated
 import typer
 import yaml
 from rich.console import Console
+from rich.text import Text
 
-from kneesim.errors import KneesimUserError
+from kneesim.errors import KneesimUserError, one_line
 
 app = typer.Typer(
     name="kneesim",
@@ -20,15 +21,22 @@ app = typer.Typer(
     add_completion=False,
     pretty_exceptions_enable=False,
 )
-console = Console(soft_wrap=True)
-err_console = Console(stderr=True, soft_wrap=True)
+# markup=False: paths, keys, labels and messages are user text and print literally
+console = Console(soft_wrap=True, markup=False)
+err_console = Console(stderr=True, soft_wrap=True, markup=False)
 
 EXIT_FAILED, EXIT_USAGE = 1, 2
 
 
+def red(text: str, rest: str = "") -> Text:
+    """``text`` in red, then ``rest`` (user text) unstyled; never parsed as markup."""
+    return Text.assemble((text, "red"), rest)
+
+
 def fail_usage(exc: Exception) -> None:
     """One clear line on stderr and exit code 2 (user mistakes never show a traceback)."""
-    err_console.print(f"[bold red]error:[/] {exc}", highlight=False, soft_wrap=True)
+    err_console.print(Text.assemble(("error:", "bold red"), " " + one_line(exc)),
+                      highlight=False, soft_wrap=True)  # fmt: skip
     raise typer.Exit(EXIT_USAGE)
 
 
@@ -85,17 +93,28 @@ class ConsoleReporter:
 def run(
     scenario: Annotated[Path, typer.Argument(help="scenario YAML file")],
     output: Annotated[Path | None, typer.Option("-o", "--output", help="HDF5 output")] = None,
-) -> None:
+    force: Annotated[bool, typer.Option(
+        "--force", help="replace an existing kneesim result of another kind")] = False,
+) -> None:  # fmt: skip
     """Run a scenario (a single run or a sweep) and write an HDF5 result."""
+    from kneesim.config.preflight import check_run_output
+    from kneesim.interrupts import EXIT_INTERRUPTED, Interrupted, run_interruptible
+    from kneesim.output.hdf5 import output_lock
     from kneesim.runner import run_scenario
 
-    cli_study.exit_if_sweep(scenario, output)
+    cli_study.exit_if_sweep(scenario, output, force)
     reporter = ConsoleReporter(sys.stderr.isatty())
     try:
-        summary = run_scenario(scenario, output, reporter)
+        out = check_run_output(scenario, output, force)
+        with output_lock(out):
+            summary = run_interruptible(lambda: run_scenario(scenario, output, reporter), out)
     except KneesimUserError as exc:
         reporter.close()
         fail_usage(exc)
+    except Interrupted as exc:
+        reporter.close()
+        err_console.print(red("interrupted", f": {exc}"), highlight=False)
+        raise typer.Exit(EXIT_INTERRUPTED) from None
     reporter.close()
     if summary.equilibrium.get("status") == "ok":
         err_console.print(
@@ -104,13 +123,14 @@ def run(
         )
     err_console.print(f"wrote {summary.output} ({summary.wall_time_s:.1f} s)", highlight=False)
     if summary.failed:
-        err_console.print("[red]some cases failed; partial results were kept[/]")
+        err_console.print(red("some cases failed; partial results were kept"))
         raise typer.Exit(EXIT_FAILED)
 
 
 @app.command()
 def validate(scenario: Annotated[Path, typer.Argument(help="scenario YAML file")]) -> None:
     """Check a scenario (schema, ranges, parameter file) without running it."""
+    from kneesim.config.limits import check_work, estimate_work
     from kneesim.config.scenario import load_scenario
     from kneesim.exercises.knee_extension import extension_settings_from_block
     from kneesim.runner import build_knee
@@ -121,6 +141,7 @@ def validate(scenario: Annotated[Path, typer.Argument(help="scenario YAML file")
         return
     try:
         sc, _ = load_scenario(scenario)
+        check_work(estimate_work(sc), str(scenario))
         build_knee(sc, scenario)
         if sc.exercise == "knee_extension":  # reads and checks the quadriceps table
             extension_settings_from_block(sc.knee_extension, scenario)
@@ -134,12 +155,14 @@ def validate(scenario: Annotated[Path, typer.Argument(help="scenario YAML file")
 
 def _validate_sweep(scenario: Path) -> None:
     """``kneesim validate`` of a sweep file: the grid is resolved, nothing runs."""
+    from kneesim.config.preflight import check_sweep_work
     from kneesim.study.extension_sweep import extension_grid
     from kneesim.study.grid import build_grid
     from kneesim.study.schema import load_sweep_scenario
 
     try:
         sweep, _ = load_sweep_scenario(scenario)
+        check_sweep_work(sweep, str(scenario))
         if sweep.exercise == "knee_extension":
             grid = extension_grid(sweep, str(scenario))
             shape = f"{len(grid.labels)} conditions x {len(grid.models)} models"
@@ -170,10 +193,14 @@ def plot(
     output: Annotated[Path | None, typer.Option("-o", "--output", help="PNG path")] = None,
 ) -> None:
     """Plot a result file (time response, frequency response, drawer test) as PNG."""
+    from kneesim.config.preflight import check_plot
+    from kneesim.config.results import reading_result
     from kneesim.output.plots import plot_result
 
     try:
-        written = plot_result(result, output)
+        check_plot(result, output)
+        with reading_result(result):
+            written = plot_result(result, output)
     except KneesimUserError as exc:
         fail_usage(exc)
     for p in written:
@@ -223,17 +250,22 @@ def fit_viscoelastic(
 
 def _split_fibres(curves: Path, ligament: str, result: Path | None, output: Path | None):
     from kneesim.analysis.fibre_split import split_curves, write_fibre_curves
+    from kneesim.config.preflight import check_split_output
+    from kneesim.config.results import check_result_file, reading_result
 
+    target = output or curves.with_name(f"{curves.stem}_{ligament}_fibres.csv")
     try:
         if result is None:
             raise KneesimUserError("--split needs --fibre-forces RESULT.h5", key="--fibre-forces")
-        factors, rows = split_curves(curves, result, ligament)
+        check_split_output(target, curves, result)
+        check_result_file(result, formats=None)
+        with reading_result(result):
+            factors, rows = split_curves(curves, result, ligament)
     except KneesimUserError as exc:
         fail_usage(exc)
     names = {"ACL": ["a1"], "PCL": ["a1"], "MCL": ["a3", "a4"]}[ligament]
     console.print(f"{ligament} split factors: " + ", ".join(
         f"{n} = {a:.6g}" for n, a in zip(names, factors, strict=True)), highlight=False)
-    target = output or curves.with_name(f"{curves.stem}_{ligament}_fibres.csv")
     write_fibre_curves(target, rows, ligament, factors, str(result))
     console.print(f"wrote {target}", highlight=False)
 

@@ -16,7 +16,7 @@ from typing import Annotated
 import typer
 from rich.table import Table
 
-from kneesim.cli import app, console, err_console, fail_usage
+from kneesim.cli import app, console, err_console, fail_usage, red
 from kneesim.errors import KneesimUserError
 
 EXIT_FAILED = 1
@@ -66,7 +66,7 @@ class SweepConsoleReporter:
 
     def case_finished(self, record, label: str, done: int, failed: int) -> None:
         if record.status != "ok":
-            err_console.print(f"[red]failed[/]: {label}: {record.message}", highlight=False)
+            err_console.print(red("failed", f": {label}: {record.message}"), highlight=False)
         self.tick(done, failed)
 
     def tick(self, done: int, failed: int) -> None:
@@ -111,8 +111,8 @@ def _format_peaks(peaks: list[dict]) -> str:
 
 def print_extension_summary(summary) -> None:
     """Knee-extension sweep: per case the time to full extension and the peak forces."""
-    table = Table(title="knee extension: time to full extension t_full \\[s], peak forces "
-                  "\\[N] of the ACL, PCL, tibio-femoral (TF) and patello-femoral (PF) "
+    table = Table(title="knee extension: time to full extension t_full [s], peak forces "
+                  "[N] of the ACL, PCL, tibio-femoral (TF) and patello-femoral (PF) "
                   "contact")  # fmt: skip
     for col in ("condition", "model", "status", "t_full", "ACL", "PCL", "TF", "PF"):
         table.add_column(col, no_wrap=True)
@@ -161,20 +161,25 @@ def print_sweep_summary(summary) -> None:
     _print_failures(summary)
 
 
-def _run_sweep_cli(scenario, source: str, output: Path | None, execution, resume: bool) -> None:
+def _run_sweep_cli(scenario, source: str, output: Path | None, execution, resume: bool,
+                   force: bool = False) -> None:  # fmt: skip
     """Run a validated sweep with progress and the summary; always raises ``typer.Exit``."""
+    from kneesim.config.preflight import check_sweep_output
+    from kneesim.output.hdf5 import output_lock
     from kneesim.study.sweep import run_sweep
 
     reporter = SweepConsoleReporter(sys.stderr.isatty())
     try:
-        summary = run_sweep(scenario, source, output, execution=execution, resume=resume,
-                            reporter=reporter)  # fmt: skip
+        out = check_sweep_output(scenario, source, output, resume, force)
+        with output_lock(out):
+            summary = run_sweep(scenario, source, output, execution=execution, resume=resume,
+                                reporter=reporter)  # fmt: skip
     except KneesimUserError as exc:
         reporter.close()
         fail_usage(exc)
     except KeyboardInterrupt:
         reporter.close()
-        err_console.print("[red]interrupted[/]: finished cases are kept; rerun with --resume")
+        err_console.print(red("interrupted", ": finished cases are kept; rerun with --resume"))
         raise typer.Exit(EXIT_INTERRUPTED) from None
     reporter.close()
     print_sweep_summary(summary)
@@ -182,12 +187,12 @@ def _run_sweep_cli(scenario, source: str, output: Path | None, execution, resume
                       f"reused, {summary.n_failed} failed, {summary.wall_time_s:.1f} s)",
                       highlight=False)  # fmt: skip
     if summary.failed:
-        err_console.print("[red]some cases failed; the others were kept[/]")
+        err_console.print(red("some cases failed; the others were kept"))
         raise typer.Exit(EXIT_FAILED)
     raise typer.Exit(0)
 
 
-def exit_if_sweep(scenario: Path, output: Path | None = None) -> None:
+def exit_if_sweep(scenario: Path, output: Path | None = None, force: bool = False) -> None:
     """For ``kneesim run``: if ``scenario`` is a sweep file, run it and exit; else return."""
     from kneesim.study.schema import is_sweep_file, load_sweep_scenario
     from kneesim.study.sweep import ExecutionSettings
@@ -198,7 +203,7 @@ def exit_if_sweep(scenario: Path, output: Path | None = None) -> None:
         sweep, _ = load_sweep_scenario(scenario)
     except KneesimUserError as exc:
         fail_usage(exc)
-    _run_sweep_cli(sweep, str(scenario), output, ExecutionSettings(), resume=False)
+    _run_sweep_cli(sweep, str(scenario), output, ExecutionSettings(), resume=False, force=force)
 
 
 def _grid_scenario(scenario: Path | None, ligament, strength, frequencies, model,
@@ -256,6 +261,8 @@ def sweep(
         "--resume", help="reuse the finished cases of the output file")] = False,
     save_histories: Annotated[bool, typer.Option(
         "--save-histories", help="store full time histories of every case")] = False,
+    force: Annotated[bool, typer.Option(
+        "--force", help="replace an existing kneesim result of another kind")] = False,
 ) -> None:  # fmt: skip
     """Ligament-deficiency x ligament-model sweep: of the nervous-leg test over frequencies,
     or of the knee extension with --scenario scenarios/knee_extension.yaml."""
@@ -268,7 +275,7 @@ def sweep(
     except KneesimUserError as exc:
         fail_usage(exc)
     execution = ExecutionSettings(executor=executor, workers=workers, scheduler=scheduler)
-    _run_sweep_cli(sc, source, output, execution, resume)
+    _run_sweep_cli(sc, source, output, execution, resume, force)
 
 
 @app.command()

@@ -11,7 +11,7 @@ import numpy as np
 import yaml
 
 from kneesim.config.scenario import Scenario, load_scenario, resolve_parameter_file
-from kneesim.errors import KneesimUserError, SolverFailure
+from kneesim.errors import NUMERICAL_FAILURES, KneesimUserError
 from kneesim.exercises.drawer import drawer_settings_from_block, run_drawer
 from kneesim.exercises.knee_extension import (
     extension_settings_from_block,
@@ -115,7 +115,7 @@ def run_scenario(
                                    reporter, start)  # fmt: skip
     try:
         eq = solve_seated_equilibrium(knee, strengths, np.radians(scenario.knee.flexion_deg))
-    except SolverFailure as exc:
+    except NUMERICAL_FAILURES as exc:
         return _record_failure(summary, header, "equilibrium", exc, reporter)
     summary.equilibrium = {
         "status": "ok", "ankle_reaction_y_n": float(eq.ankle_reaction_n[1]),
@@ -160,7 +160,7 @@ def run_scenario(
     return summary
 
 
-def _record_failure(summary: RunSummary, header: dict, what: str, exc: SolverFailure,
+def _record_failure(summary: RunSummary, header: dict, what: str, exc: Exception,
                     reporter) -> RunSummary:  # fmt: skip
     """Write a result file that says what failed and why; mark the run failed."""
     with atomic_h5(summary.output) as f:
@@ -181,7 +181,7 @@ def _run_drawer(scenario, knee, strengths, header, summary, reporter, start) -> 
                         if settings.mode == "relaxed" else "none (held)"}  # fmt: skip
     try:
         result = run_drawer(knee, strengths, settings)
-    except SolverFailure as exc:
+    except NUMERICAL_FAILURES as exc:
         return _record_failure(summary, header, "drawer", exc, reporter)
     with atomic_h5(summary.output) as f:
         write_header(f, **header)
@@ -207,7 +207,7 @@ def _run_knee_extension(scenario, scenario_path, knee, strengths, header, summar
         model = knee_extension_model(knee, strengths, scenario.ligament_model == "viscoelastic",
                                      eq, settings)  # fmt: skip
         result = run_knee_extension(model, eq, settings, options)
-    except SolverFailure as exc:
+    except NUMERICAL_FAILURES as exc:
         return _record_failure(summary, header, "knee extension", exc, reporter)
     span = block.smoothing_span if block.smoothing else None
     with atomic_h5(summary.output) as f:

@@ -50,6 +50,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from kneesim.config.inputs import check_row_count, csv_data_lines, read_text_file
 from kneesim.errors import KneesimUserError
 from kneesim.forces.viscoelastic import (
     COEFFICIENT_UNITS,
@@ -450,22 +451,15 @@ def fit_viscoelastic(
 
 
 def _data_lines(path: Path) -> list[tuple[int, str]]:
-    """Non-comment, non-blank lines with their 1-based line numbers."""
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise KneesimUserError(
-            "file not found; check the path of the multi-rate curve CSV", source=str(path)
-        ) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise KneesimUserError(
-            f"cannot read the file ({exc}); it must be a UTF-8 text CSV", source=str(path)
-        ) from None
-    return [
-        (number, line)
-        for number, line in enumerate(text.splitlines(), start=1)
-        if line.strip() and not line.lstrip().startswith(COMMENT_PREFIX)
-    ]
+    """Non-comment, non-blank lines with their 1-based line numbers.
+
+    The file goes through the guarded reader (:mod:`kneesim.config.inputs`): a regular
+    UTF-8 file of bounded size and row count.
+    """
+    text = read_text_file(path, "multi-rate curve CSV")
+    lines = csv_data_lines(text, COMMENT_PREFIX)
+    check_row_count(len(lines) - 1, "multi-rate curve CSV", str(path))
+    return lines
 
 
 def _parse_float(text: str, source: str, number: int, column: str) -> float:
@@ -476,8 +470,7 @@ def _parse_float(text: str, source: str, number: int, column: str) -> float:
         value = math.nan
     if not math.isfinite(value):
         raise KneesimUserError(
-            f"{text.strip()!r} is not a finite number; write a plain decimal number "
-            "such as 0.05 or 1.2e4",
+            "not a finite number; write a plain decimal number such as 0.05 or 1.2e4",
             source=source,
             key=f"line {number}, column {column}",
         )
@@ -518,8 +511,8 @@ def read_rate_curves_csv(path: str | Path) -> tuple[RateCurve, ...]:
     missing = [name for name in REQUIRED_COLUMNS if name not in header]
     if missing:
         raise KneesimUserError(
-            f"missing column(s) {', '.join(missing)} in the header on line {header_number} "
-            f"(found {header}); the header must be '{','.join(REQUIRED_COLUMNS)}'",
+            f"missing column(s) {', '.join(missing)} in the header on line {header_number}; "
+            f"the header must be '{','.join(REQUIRED_COLUMNS)}'",
             source=source,
             key=", ".join(missing),
         )

@@ -2,7 +2,9 @@
 
 Every field documents its unit. Unknown keys are rejected (``extra="forbid"``), so a typo
 is an error with the file and the dotted key, never a silently ignored setting. Strength
-fractions may be written as ``0.05`` or ``"5%"``.
+fractions may be written as ``0.05`` or ``"5%"``. Every number must be finite and within
+its stated range; lists that drive work are bounded (:mod:`kneesim.config.limits`), and a
+nervous-leg frequency must fit its ramp and one period within ``max_duration_s``.
 """
 
 from __future__ import annotations
@@ -12,6 +14,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationError, model_validator
 
+from kneesim.config.limits import MAX_FREQUENCIES, check_list_sizes, nervous_leg_periods
 from kneesim.config.yaml_io import load_yaml_mapping, validation_error_to_user_error
 from kneesim.errors import KneesimUserError
 from kneesim.exercises.drawer import DrawerBlock
@@ -40,19 +43,24 @@ def _frequency_list(value: Any) -> Any:
 
 
 Fraction = Annotated[float, BeforeValidator(_fraction), Field(ge=0.0, le=1.0)]
-PositiveHz = Annotated[float, Field(gt=0.0, le=1000.0)]
+#: Excitation frequency range [Hz]: below 0.1 Hz a period outlasts any sensible run.
+MIN_FREQUENCY_HZ, MAX_FREQUENCY_HZ = 0.1, 1000.0
+PositiveHz = Annotated[float, Field(ge=MIN_FREQUENCY_HZ, le=MAX_FREQUENCY_HZ)]
+#: Largest integrator step budget per run [-] (the compiled solvers count in int64).
+MAX_SOLVER_STEPS = 100_000_000
 
 
 class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
 class Excitation(_Strict):
     frequencies_hz: Annotated[list[PositiveHz], BeforeValidator(_frequency_list)] = Field(
         default_factory=lambda: [5.0, 10.0, 15.0, 20.0, 22.5, 25.0, 27.5, 30.0, 32.5, 35.0,
                                  37.5, 40.0],  # fmt: skip
-        min_length=1,
-        description="ankle excitation frequency or list [Hz]; default: thesis Table 6",
+        min_length=1, max_length=MAX_FREQUENCIES,
+        description="ankle excitation frequency or list [Hz], 0.1-1000 Hz; default: thesis "
+        "Table 6",
     )
     amplitude_law: Literal["table6", "constant_acceleration", "explicit"] = Field(
         "table6",
@@ -60,7 +68,8 @@ class Excitation(_Strict):
         "explicit: amplitudes_m, one per frequency",
     )
     acceleration_m_per_s2: float = Field(
-        TABLE6_ACCELERATION_M_PER_S2, gt=0, description="for constant_acceleration [m/s^2]"
+        TABLE6_ACCELERATION_M_PER_S2, gt=0, le=1000.0,
+        description="for constant_acceleration [m/s^2], at most 1000 (about 100 g)"
     )
     amplitudes_m: list[Annotated[float, Field(gt=0, lt=0.1)]] | None = Field(
         None, description="for explicit: ankle amplitude per frequency [m]"
@@ -88,7 +97,7 @@ class Excitation(_Strict):
 class SteadyState(_Strict):
     rtol: float = Field(1e-4, gt=0, lt=1, description="relative amplitude change per period [-]")
     consecutive_periods: int = Field(3, ge=1, le=100, description="periods that must agree")
-    min_periods: int = Field(6, ge=1, description="periods run at least [-]")
+    min_periods: int = Field(6, ge=1, le=10_000, description="periods run at least [-]")
     max_duration_s: float = Field(4.0, gt=0, le=600, description="simulated time limit [s]")
     samples_per_period: int = Field(100, ge=16, le=10000, description="output samples per period")
 
@@ -108,8 +117,9 @@ class Solver(_Strict):
                                "default per method (dopri5 1e-6, rosenbrock23 1e-3)")
     atol: float | None = Field(None, gt=0, lt=1e-2, description="absolute tolerance "
                                "[rad, rad/s]; default per method (1e-9, 1e-6)")
-    max_step_s: float = Field(1e-3, gt=0, le=1, description="largest step [s]")
-    max_steps: int = Field(5_000_000, ge=100, description="step limit per run [-]")
+    max_step_s: float = Field(1e-3, ge=1e-7, le=1, description="largest step [s]")
+    max_steps: int = Field(5_000_000, ge=100, le=MAX_SOLVER_STEPS,
+                           description="step limit per run [-]")
 
     def resolved(self, ligament_model: str) -> tuple[str, float, float]:
         """Integrator name, rtol and atol actually used."""
@@ -166,6 +176,27 @@ class Scenario(_Strict):
         description="knee extension (exercise: knee_extension), thesis chapter VI",
     )
 
+    @model_validator(mode="before")
+    @classmethod
+    def _bounded_lists(cls, data: Any) -> Any:
+        check_list_sizes(data)
+        return data
+
+    @model_validator(mode="after")
+    def _frequencies_fit_the_duration(self) -> Scenario:
+        if self.exercise != "nervous_leg":
+            return self
+        ex, st = self.excitation, self.steady_state
+        f = min(ex.frequencies_hz)
+        periods = nervous_leg_periods(f, ex.ramp_periods, st.max_duration_s)
+        if periods / f > st.max_duration_s * (1 + 1e-9):
+            raise ValueError(
+                f"excitation.frequencies_hz: at {f:g} Hz the ramp and one period last "
+                f"{periods / f:.4g} s, more than steady_state.max_duration_s = "
+                f"{st.max_duration_s:g} s; raise max_duration_s (at most 600) or lower "
+                "excitation.ramp_periods")  # fmt: skip
+        return self
+
     @model_validator(mode="after")
     def _known_names(self) -> Scenario:
         known = set(LIGAMENT_FIBRES) | set(FIBRE_NAMES)
@@ -180,7 +211,7 @@ class Scenario(_Strict):
 
 def load_scenario(path: Path) -> tuple[Scenario, dict[str, Any]]:
     """Read and validate a scenario file; returns the model and the raw mapping."""
-    raw = load_yaml_mapping(Path(path))
+    raw = load_yaml_mapping(Path(path), "scenario")
     try:
         return Scenario.model_validate(raw), raw
     except ValidationError as exc:

@@ -31,6 +31,7 @@ from pathlib import Path
 import numba
 import numpy as np
 
+from kneesim.config.inputs import check_row_count, csv_data_lines, read_text_file
 from kneesim.errors import KneesimUserError
 
 
@@ -113,26 +114,26 @@ def validate_table(angles_deg, forces_n, source: str, key: str) -> tuple[np.ndar
 
 
 def read_table_csv(path: Path, source: str, key: str) -> tuple[np.ndarray, np.ndarray]:
-    """Read a CSV with header ``flexion_deg,force_n`` (``#`` lines are comments)."""
+    """Read a CSV with header ``flexion_deg,force_n`` (``#`` lines are comments).
+
+    The file goes through the guarded reader (:mod:`kneesim.config.inputs`: a regular
+    UTF-8 file of bounded size and row count); messages never quote its contents.
+    """
     path = Path(path)
-    try:
-        lines = [ln for ln in path.read_text().splitlines() if ln.strip() and
-                 not ln.lstrip().startswith("#")]  # fmt: skip
-    except OSError as exc:
-        raise KneesimUserError(f"cannot read the quadriceps table {path}: {exc.strerror}",
-                               source=source, key=key) from None  # fmt: skip
-    rows = list(csv.reader(lines))
+    text = read_text_file(path, "quadriceps table", source=source, key=key)
+    rows = list(csv.reader(line for _, line in csv_data_lines(text)))
+    check_row_count(len(rows) - 1, f"quadriceps table {path}", source, key)
     header = [h.strip() for h in rows[0]] if rows else []
     if header != ["flexion_deg", "force_n"]:
         raise KneesimUserError(
-            f"{path}: the header must be 'flexion_deg,force_n' (units: degrees, newtons), "
-            f"got {','.join(header)!r}", source=source, key=key,
+            f"{path}: the first line that is not a comment must be the header "
+            "'flexion_deg,force_n' (units: degrees, newtons)", source=source, key=key,
         )  # fmt: skip
+    if len(rows) < 2 or any(len(row) != 2 for row in rows[1:]):
+        raise KneesimUserError(f"{path}: every row must be two numbers", source=source, key=key)
     try:
         values = np.array([[float(v) for v in row] for row in rows[1:]], dtype=float)
     except ValueError:
         raise KneesimUserError(f"{path}: every row must be two numbers", source=source,
                                key=key) from None  # fmt: skip
-    if values.ndim != 2 or values.shape[1] != 2:
-        raise KneesimUserError(f"{path}: every row must be two numbers", source=source, key=key)
     return validate_table(values[:, 0], values[:, 1], f"{source} ({path})", key)

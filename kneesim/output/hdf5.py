@@ -8,7 +8,10 @@ leaves a truncated file under the final name.
 from __future__ import annotations
 
 import contextlib
+import errno
+import fcntl
 import os
+import shutil
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -62,25 +65,66 @@ def write_text(group: h5py.Group, name: str, text: str, description: str = ""):
     return ds
 
 
+#: Free space kept beyond the size of the file being rewritten [bytes]; below it a write
+#: is refused before it starts (HDF5 can crash on a full disk instead of failing cleanly).
+FREE_SPACE_MARGIN_BYTES = 8 * 1024 * 1024
+
+
+def _write_failure(path: Path, exc: OSError) -> KneesimUserError:
+    """A one-line error for a failed write; the previous file is untouched."""
+    text = str(exc)
+    reason = exc.strerror
+    for errno_name, known in (("ENOSPC", "No space left on device"),
+                              ("EACCES", "Permission denied"), ("EROFS", "Read-only file system"),
+                              ("EISDIR", "Is a directory"), ("EDQUOT", "Disk quota exceeded")):
+        if exc.errno == getattr(errno, errno_name) or known in text:
+            reason = known
+    reason = (reason or "write error").lower()
+    return KneesimUserError(f"cannot write the result ({reason}); any previous file there is "
+                            "intact; free space or choose another output", source=str(path))
+
+
+def check_free_space(path: Path, needed_bytes: int) -> None:
+    """Refuse to start a write that cannot fit on the file system of ``path``."""
+    try:
+        st = os.statvfs(path.parent)
+    except OSError:
+        return
+    free = st.f_bavail * st.f_frsize
+    if free < needed_bytes + FREE_SPACE_MARGIN_BYTES:
+        raise KneesimUserError(f"only {free // 1024} kB free beside the output, about "
+                               f"{(needed_bytes + FREE_SPACE_MARGIN_BYTES) // 1024} kB needed; "
+                               "free space or choose another output; any previous file there "
+                               "is intact", source=str(path))  # fmt: skip
+
+
 @contextlib.contextmanager
 def atomic_h5(path: Path, mode: str = "w") -> Iterator[h5py.File]:
     """Open a temporary HDF5 file next to ``path``; rename it to ``path`` on success.
 
     With ``mode="a"`` the existing file is copied first, so the original stays intact until
-    the updated copy is complete.
+    the updated copy is complete. Whatever happens (an error, an interrupt, a full disk),
+    the temporary file is removed; a failed write is a one-line
+    :class:`~kneesim.errors.KneesimUserError` and the previous file is left as it was.
     """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    if mode == "a" and path.exists():
-        tmp.write_bytes(path.read_bytes())
     try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        if path.is_dir():
+            raise IsADirectoryError(errno.EISDIR, "Is a directory", str(path))
+        existing = path.stat().st_size if mode == "a" and path.exists() else 0
+        check_free_space(path, existing)
+        if existing:
+            shutil.copyfile(path, tmp)
         with h5py.File(tmp, "a" if mode == "a" else "w") as f:
             yield f
         os.replace(tmp, path)
+    except OSError as exc:
+        raise _write_failure(path, exc) from None
     finally:
-        if tmp.exists():
-            tmp.unlink()
+        with contextlib.suppress(OSError):
+            tmp.unlink(missing_ok=True)
 
 
 def has_format(path: Path, fmt: str) -> bool:
@@ -101,3 +145,74 @@ def open_for_reading(path: Path) -> h5py.File:
         return h5py.File(path, "r")
     except OSError:
         raise KneesimUserError("not a readable HDF5 file", source=str(path)) from None
+
+
+def lock_path(path: Path) -> Path:
+    """The lock file of an output: ``.<name>.lock`` beside it."""
+    path = Path(path)
+    return path.with_name(f".{path.name}.lock")
+
+
+@contextlib.contextmanager
+def output_lock(path: Path) -> Iterator[None]:
+    """Hold an exclusive lock on writing ``path`` for the whole command.
+
+    A second kneesim process writing the same output gets a one-line user error at once
+    instead of interleaving its writes. The lock (``fcntl.flock`` on ``.<name>.lock``)
+    is released when the process ends, however it ends; the lock file is removed on exit.
+    """
+    target = lock_path(path)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    while True:
+        fd = os.open(target, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            os.close(fd)
+            raise KneesimUserError("another kneesim process is writing this output; wait for "
+                                   "it to finish or choose another -o",
+                                   source=str(path)) from None  # fmt: skip
+        try:  # the file may have been removed by its previous holder meanwhile
+            same = os.fstat(fd).st_ino == os.stat(target).st_ino
+        except FileNotFoundError:
+            same = False
+        if same:
+            break
+        os.close(fd)
+    try:
+        os.write(fd, f"{os.getpid()}\n".encode())
+        yield
+    finally:
+        with contextlib.suppress(OSError):
+            target.unlink()
+        os.close(fd)
+
+
+def mark_interrupted(path: Path) -> bool:
+    """Set ``status = interrupted`` on a result left ``running``; whether it did."""
+    path = Path(path)
+    if not has_format_any(path) or _status(path) != "running":
+        return False
+    with atomic_h5(path, mode="a") as f:
+        f.attrs["status"] = "interrupted"
+        f.attrs["message"] = "interrupted (Ctrl-C); the finished cases are kept"
+    return True
+
+
+def _status(path: Path) -> str | None:
+    try:
+        with h5py.File(path, "r") as f:
+            value = f.attrs.get("status")
+    except (OSError, RuntimeError):
+        return None
+    return value.decode() if isinstance(value, bytes) else value
+
+
+def has_format_any(path: Path) -> bool:
+    """Whether ``path`` is a readable HDF5 file with a kneesim ``format`` attribute."""
+    try:
+        with h5py.File(path, "r") as f:
+            fmt = f.attrs.get("format")
+    except (OSError, RuntimeError):
+        return False
+    return isinstance(fmt, str) and fmt.startswith("kneesim-")

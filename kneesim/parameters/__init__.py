@@ -54,7 +54,7 @@ def load_parameter_set(
     ``source`` names the scenario the overrides came from (for error messages).
     """
     path = data_path(DEFAULT_PARAMETER_SET) if path is None else Path(path)
-    raw = load_yaml_mapping(path)
+    raw = load_yaml_mapping(path, "parameter set")
     if overrides:
         raw = apply_overrides(raw, overrides, source or str(path))
     try:
@@ -63,7 +63,7 @@ def load_parameter_set(
         raise validation_error_to_user_error(exc, source or str(path)) from None
     profile_path = path.parent / params.bone_profiles
     try:
-        profiles = BoneProfiles.model_validate(load_yaml_mapping(profile_path))
+        profiles = BoneProfiles.model_validate(load_yaml_mapping(profile_path, "bone profiles"))
     except ValidationError as exc:
         raise validation_error_to_user_error(exc, str(profile_path)) from None
     return params, profiles, path

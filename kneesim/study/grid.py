@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from kneesim.config.limits import MAX_FREQUENCIES
 from kneesim.errors import KneesimUserError
 from kneesim.exercises.nervous_leg import NervousLegSettings
 from kneesim.model.integrate import SolverOptions
@@ -92,8 +93,11 @@ def parse_frequencies(text: str) -> list[float]:
             if len(parts) != 3:
                 raise ValueError(text)
             start, stop, step = parts
-            if step <= 0 or stop < start:
+            if not (step > 0 and stop >= start and np.isfinite(stop - start)):
                 raise ValueError(text)
+            if (stop - start) / step >= MAX_FREQUENCIES:
+                raise KneesimUserError(f"the range gives more than {MAX_FREQUENCIES} "
+                                       "frequencies; use a larger step", key="--frequencies")
             count = int(np.floor((stop - start) / step + RANGE_STOP_SLACK)) + 1
             values = [start + k * step for k in range(count)]
         else:

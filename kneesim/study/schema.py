@@ -204,7 +204,7 @@ def load_sweep_scenario(path: Path) -> tuple[SweepScenario, dict[str, Any]]:
     model over its frequencies, with the intact reference, so ``kneesim sweep --scenario``
     accepts either kind of file.
     """
-    raw = load_yaml_mapping(Path(path))
+    raw = load_yaml_mapping(Path(path), "scenario")
     if is_sweep_mapping(raw):
         return sweep_from_mapping(raw, str(path)), raw
     converted = dict(raw)
