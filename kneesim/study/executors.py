@@ -17,8 +17,11 @@ records finished so far (possibly none, so a caller can refresh its progress dis
   scattered to every worker once, and every worker loads the kernels once before the first
   task (``client.run``). Dask is an optional extra: ``pip install kneesim[dask]``.
 
-If a worker process dies (killed, out of memory) the tasks it held come back as failed
-records saying so, and the sweep goes on where it can.
+If a local worker process dies (killed, out of memory) the pool breaks: it is restarted
+and every task it still held is submitted again, at most :data:`MAX_TASK_ATTEMPTS` times
+per task and :data:`MAX_POOL_RESTARTS` restarts per sweep; past that budget the tasks come
+back as failed records saying so, and the sweep goes on where it can (as with Dask, whose
+scheduler resubmits the tasks of a lost worker itself).
 """
 
 from __future__ import annotations
@@ -46,6 +49,10 @@ LOOPBACK = "127.0.0.1"
 DASK_CONNECT_TIMEOUT_S = 15
 #: Log level of a local Dask cluster's own messages (its INFO lines would drown progress).
 DASK_LOG_LEVEL = logging.ERROR
+#: Retry budget after a local worker process died: runs of one task (the first included),
+#: and restarts of the pool per sweep.
+MAX_TASK_ATTEMPTS = 3
+MAX_POOL_RESTARTS = 5
 
 
 class Executor(Protocol):
@@ -134,18 +141,30 @@ class _FutureExecutor:
         return out
 
 
+def _broken(fut: Future) -> bool:
+    """Whether a finished future failed because its worker process died."""
+    return fut.done() and not fut.cancelled() and isinstance(fut.exception(), BrokenProcessPool)
+
+
 class ProcessExecutor(_FutureExecutor):
     """A pool of long-lived local worker processes."""
 
     def __init__(self, knee: KneeModel, workers: int):
         super().__init__()
         self.description = f"{workers} local worker processes"
-        self._pool = ProcessPoolExecutor(
-            max_workers=workers, mp_context=_pool_context(), initializer=worker.init_worker,
-            initargs=(knee,),
+        self._knee, self._workers = knee, workers
+        self._attempts: dict[int, int] = {}  # id(task) -> runs submitted
+        self.restarts = 0
+        self._pool = self._new_pool()
+
+    def _new_pool(self) -> ProcessPoolExecutor:
+        return ProcessPoolExecutor(
+            max_workers=self._workers, mp_context=_pool_context(),
+            initializer=worker.init_worker, initargs=(self._knee,),
         )  # fmt: skip
 
     def submit(self, task: Task) -> None:
+        self._attempts[id(task)] = self._attempts.get(id(task), 0) + 1
         try:
             fut: Future = self._pool.submit(worker.run_task_in_worker, task)
         except BrokenProcessPool as exc:
@@ -158,7 +177,34 @@ class ProcessExecutor(_FutureExecutor):
             return []
         done, _ = wait_futures(list(self._futures), timeout=timeout_s,
                                return_when=FIRST_COMPLETED)  # fmt: skip
+        if any(_broken(f) for f in done) and self.restarts < MAX_POOL_RESTARTS:
+            done = self._restart_pool(done)
         return self._collect(done, lambda f: f.result())
+
+    def _restart_pool(self, done: set) -> set:
+        """A worker died: a new pool; resubmit the lost tasks that have attempts left.
+
+        Returns the futures to collect now: those that finished normally, and the lost
+        ones whose task is out of attempts (they become failed records).
+        """
+        self.restarts += 1
+        self._pool.shutdown(wait=False, cancel_futures=True)
+        self._pool = self._new_pool()
+        keep = set()
+        for fut, task in list(self._futures.items()):
+            if fut.done() and not fut.cancelled() and not _broken(fut):
+                keep.add(fut)  # finished (or failed on its own) before the pool broke
+                continue
+            del self._futures[fut]
+            if self._attempts.get(id(task), 0) < MAX_TASK_ATTEMPTS:
+                self.submit(task)
+                continue
+            lost: Future = Future()
+            lost.set_exception(BrokenProcessPool(
+                f"a worker process died; tried {MAX_TASK_ATTEMPTS} times"))
+            self._futures[lost] = task
+            keep.add(lost)
+        return keep
 
     def close(self) -> None:
         for fut in self._futures:
