@@ -165,19 +165,21 @@ def _run_sweep_cli(scenario, source: str, output: Path | None, execution, resume
                    force: bool = False) -> None:  # fmt: skip
     """Run a validated sweep with progress and the summary; always raises ``typer.Exit``."""
     from kneesim.config.preflight import check_sweep_output
+    from kneesim.interrupts import Interrupted, run_interruptible
     from kneesim.output.hdf5 import output_lock
     from kneesim.study.sweep import run_sweep
 
     reporter = SweepConsoleReporter(sys.stderr.isatty())
     try:
         out = check_sweep_output(scenario, source, output, resume, force)
-        with output_lock(out):
-            summary = run_sweep(scenario, source, output, execution=execution, resume=resume,
-                                reporter=reporter)  # fmt: skip
+        with output_lock(out):  # SystemError: Ctrl-C inside a compiled serial case
+            summary = run_interruptible(lambda: run_sweep(
+                scenario, source, output, execution=execution, resume=resume,
+                reporter=reporter), out)  # fmt: skip
     except KneesimUserError as exc:
         reporter.close()
         fail_usage(exc)
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, Interrupted):
         reporter.close()
         err_console.print(red("interrupted", ": finished cases are kept; rerun with --resume"))
         raise typer.Exit(EXIT_INTERRUPTED) from None

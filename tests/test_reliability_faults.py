@@ -157,3 +157,32 @@ def test_ctrl_c_in_a_single_run_marks_the_partial_result(tmp_path):
     assert _leftovers(tmp_path) == [] and not lock_path(out).exists()
     assert os.path.getsize(out) > 0
 
+
+
+@pytest.mark.slow
+def test_ctrl_c_in_a_serial_sweep(tmp_path):
+    """-j 1 runs the cases in this process, inside the compiled integrator."""
+    out = tmp_path / "s.h5"
+    scenario = tmp_path / "s.yaml"
+    scenario.write_text("exercise: nervous_leg\nexcitation: {frequencies_hz: [20, 30, 40, 45]}\n"
+                        "steady_state: {max_duration_s: 3, rtol: 1.0e-12}\n"
+                        "sweep: {models: elastic, reference: true}\n")  # fmt: skip
+    proc = subprocess.Popen([KNEESIM, "sweep", "--scenario", str(scenario), "-j", "1", "-o",
+                             str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)  # fmt: skip
+    try:
+        deadline = time.monotonic() + 300
+        while not out.exists() and time.monotonic() < deadline and proc.poll() is None:
+            time.sleep(0.2)
+        assert out.exists(), proc.communicate()[1]
+        time.sleep(1.0)
+        proc.send_signal(signal.SIGINT)
+        _, stderr = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130, stderr
+    assert "Traceback" not in stderr and "--resume" in stderr
+    with h5py.File(out) as f:
+        assert f.attrs["status"] == "interrupted"
+    assert _leftovers(tmp_path) == [] and not lock_path(out).exists()
