@@ -299,3 +299,11 @@ def test_compare_drawer_results_compares_the_forces(tmp_path):
     with h5py.File(copy, "a") as f:
         f["drawer/drawer_force"][2] += 1.0
     assert invoke("compare", str(tmp_path / "d.h5"), str(copy)).exit_code == 1
+
+
+def test_output_name_too_long(tmp_path):
+    scenario = tmp_path / "s.yaml"
+    scenario.write_text(STATIC % (90, tmp_path / "x.h5"))
+    target = tmp_path / ("x" * 300 + ".h5")
+    assert_user_error(invoke("run", str(scenario), "-o", str(target)), "too long")
+    assert_user_error(invoke("validate", str(target)), "too long")

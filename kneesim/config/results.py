@@ -170,6 +170,16 @@ def check_output(path: Path, kind: str, inputs: Iterable[Path | None] = (), *,
     ``inputs`` (files the run reads) are never replaced.
     """
     path = Path(path)
+    try:
+        _check_output(path, kind, inputs, force, key)
+    except OSError as exc:  # e.g. a file name too long for the file system
+        reason = (exc.strerror or type(exc).__name__).lower()
+        raise KneesimUserError(f"cannot write there ({reason}); choose another output",
+                               source=str(path), key=key) from None  # fmt: skip
+
+
+def _check_output(path: Path, kind: str, inputs: Iterable[Path | None], force: bool,
+                  key: str) -> None:  # fmt: skip
     for source in inputs:
         if source is not None and _same_file(path, Path(source)):
             raise KneesimUserError(f"the output is {source}, an input of this run; choose "

@@ -162,7 +162,22 @@ def output_lock(path: Path) -> Iterator[None]:
     is released when the process ends, however it ends; the lock file is removed on exit.
     """
     target = lock_path(path)
-    target.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        fd = _acquire(target, path)
+    except OSError as exc:
+        raise _write_failure(path, exc) from None
+    try:
+        os.write(fd, f"{os.getpid()}\n".encode())
+        yield
+    finally:
+        with contextlib.suppress(OSError):
+            target.unlink()
+        os.close(fd)
+
+
+def _acquire(target: Path, path: Path) -> int:
+    """An open descriptor of ``target`` holding its exclusive lock."""
     while True:
         fd = os.open(target, os.O_RDWR | os.O_CREAT, 0o644)
         try:
@@ -177,14 +192,7 @@ def output_lock(path: Path) -> Iterator[None]:
         except FileNotFoundError:
             same = False
         if same:
-            break
-        os.close(fd)
-    try:
-        os.write(fd, f"{os.getpid()}\n".encode())
-        yield
-    finally:
-        with contextlib.suppress(OSError):
-            target.unlink()
+            return fd
         os.close(fd)
 
 
