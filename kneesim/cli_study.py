@@ -18,6 +18,7 @@ from rich.table import Table
 
 from kneesim.cli import app, console, err_console, fail_usage, red
 from kneesim.errors import KneesimUserError
+from kneesim.interrupts import check_requested
 
 EXIT_FAILED = 1
 #: Seconds between progress lines when stderr is not a terminal.
@@ -65,6 +66,7 @@ class SweepConsoleReporter:
         return (time.perf_counter() - self._start) / ran * (self._total - done)
 
     def case_finished(self, record, label: str, done: int, failed: int) -> None:
+        check_requested()  # Ctrl-C inside a case run in this process (-j 1)
         if record.status != "ok":
             err_console.print(red("failed", f": {label}: {record.message}"), highlight=False)
         self.tick(done, failed)

@@ -17,6 +17,19 @@ from kneesim.output.hdf5 import mark_interrupted
 
 T = TypeVar("T")
 EXIT_INTERRUPTED = 130
+#: Set by the SIGINT handler of :func:`run_interruptible` (cleared when it returns).
+_REQUESTED = threading.Event()
+
+
+def check_requested() -> None:
+    """Raise KeyboardInterrupt if Ctrl-C was pressed but swallowed on the way.
+
+    A serial sweep runs a case in this process; an interrupt inside its compiled
+    integrator comes back as a failed case. Callers in plain Python (the progress
+    reporter, between cases) call this to stop the sweep there.
+    """
+    if _REQUESTED.is_set():
+        raise KeyboardInterrupt
 
 
 class Interrupted(Exception):
@@ -30,7 +43,8 @@ class Interrupted(Exception):
 
 def run_interruptible(run: Callable[[], T], output: Path) -> T:
     """Call ``run``; on Ctrl-C mark the result at ``output`` interrupted, raise Interrupted."""
-    hit = threading.Event()
+    hit = _REQUESTED
+    hit.clear()
 
     def on_sigint(signum, frame):
         hit.set()
@@ -46,4 +60,5 @@ def run_interruptible(run: Callable[[], T], output: Path) -> T:
     finally:
         if in_main:
             signal.signal(signal.SIGINT, previous)
+    hit.clear()
     raise Interrupted(output, mark_interrupted(output))

@@ -25,6 +25,7 @@ commands (about a minute, deterministic). More, for a soak run:
 
 from __future__ import annotations
 
+import copy
 import json
 import math
 import os
@@ -106,7 +107,8 @@ scalars = st.one_of(st.none(), st.booleans(), st.integers(-10**30, 10**30),
 values = st.one_of(scalars, st.lists(scalars, max_size=5),
                    st.dictionaries(st.text(max_size=6), scalars, max_size=3),
                    st.sampled_from([[1.0, 2.0], [0.4, 1e308], [-1, 0, 0, 0], [0.5, 0.5], [],
-                                    [[0, 500], [90]], {"ACL": 0.05}]))  # fmt: skip
+                                    [[0, 500], [90]], {"ACL": 0.05}]),
+                   ).map(copy.deepcopy)  # a later mutation must not edit a shared example
 
 
 @pytest.fixture(scope="module")

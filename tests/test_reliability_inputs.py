@@ -114,10 +114,10 @@ def test_scenario_values_out_of_range(tmp_path, text, key):
 
 
 def test_low_frequency_must_fit_the_duration(tmp_path):
-    text = "excitation: {frequencies_hz: [0.5, 20]}\nsteady_state: {max_duration_s: 4}\n"
-    refused(tmp_path, text, "excitation.frequencies_hz", "0.5 Hz", "max_duration_s")
-    ok = "excitation: {frequencies_hz: [0.5, 20]}\nsteady_state: {max_duration_s: 6}\n"
-    assert load(tmp_path, ok).excitation.frequencies_hz[0] == 0.5
+    text = "excitation: {frequencies_hz: [0.2, 20]}\nsteady_state: {max_duration_s: 4}\n"
+    refused(tmp_path, text, "excitation.frequencies_hz", "0.2 Hz", "max_duration_s")
+    ok = "excitation: {frequencies_hz: [0.2, 20]}\nsteady_state: {max_duration_s: 6}\n"
+    assert load(tmp_path, ok).excitation.frequencies_hz[0] == 0.2
 
 
 def test_frequency_list_length_is_bounded(tmp_path):

@@ -307,3 +307,9 @@ def test_output_name_too_long(tmp_path):
     target = tmp_path / ("x" * 300 + ".h5")
     assert_user_error(invoke("run", str(scenario), "-o", str(target)), "too long")
     assert_user_error(invoke("validate", str(target)), "too long")
+
+
+def test_parameter_file_name_too_long(tmp_path):
+    scenario = tmp_path / "s.yaml"
+    scenario.write_text(f"exercise: static_equilibrium\nparameters: {{file: {'x' * 300}.yaml}}\n")
+    assert_user_error(invoke("validate", str(scenario)), "parameters.file", "too long")

@@ -4,7 +4,7 @@ Every field documents its unit. Unknown keys are rejected (``extra="forbid"``), 
 is an error with the file and the dotted key, never a silently ignored setting. Strength
 fractions may be written as ``0.05`` or ``"5%"``. Every number must be finite and within
 its stated range; lists that drive work are bounded (:mod:`kneesim.config.limits`), and a
-nervous-leg frequency must fit its ramp and one period within ``max_duration_s``.
+period of every nervous-leg frequency must fit within ``max_duration_s``.
 """
 
 from __future__ import annotations
@@ -14,9 +14,9 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationError, model_validator
 
-from kneesim.config.limits import MAX_FREQUENCIES, check_list_sizes, nervous_leg_periods
+from kneesim.config.inputs import check_regular_file
+from kneesim.config.limits import MAX_FREQUENCIES, check_list_sizes
 from kneesim.config.yaml_io import load_yaml_mapping, validation_error_to_user_error
-from kneesim.errors import KneesimUserError
 from kneesim.exercises.drawer import DrawerBlock
 from kneesim.exercises.knee_extension import KneeExtensionBlock
 from kneesim.model.knee import FIBRE_NAMES, LIGAMENT_FIBRES
@@ -186,15 +186,12 @@ class Scenario(_Strict):
     def _frequencies_fit_the_duration(self) -> Scenario:
         if self.exercise != "nervous_leg":
             return self
-        ex, st = self.excitation, self.steady_state
-        f = min(ex.frequencies_hz)
-        periods = nervous_leg_periods(f, ex.ramp_periods, st.max_duration_s)
-        if periods / f > st.max_duration_s * (1 + 1e-9):
+        f, limit_s = min(self.excitation.frequencies_hz), self.steady_state.max_duration_s
+        if 1.0 / f > limit_s * (1 + 1e-9):
             raise ValueError(
-                f"excitation.frequencies_hz: at {f:g} Hz the ramp and one period last "
-                f"{periods / f:.4g} s, more than steady_state.max_duration_s = "
-                f"{st.max_duration_s:g} s; raise max_duration_s (at most 600) or lower "
-                "excitation.ramp_periods")  # fmt: skip
+                f"excitation.frequencies_hz: a period at {f:g} Hz lasts {1.0 / f:.4g} s, more "
+                f"than steady_state.max_duration_s = {limit_s:g} s; raise max_duration_s (at "
+                "most 600) or drop the frequency")  # fmt: skip
         return self
 
     @model_validator(mode="after")
@@ -224,9 +221,6 @@ def resolve_parameter_file(scenario: Scenario, scenario_path: Path) -> Path | No
         return None
     p = Path(scenario.parameters.file)
     p = p if p.is_absolute() else Path(scenario_path).parent / p
-    if not p.is_file():
-        raise KneesimUserError(
-            f"parameter file {p} not found; give a path relative to the scenario file",
-            source=str(scenario_path), key="parameters.file",
-        )  # fmt: skip
+    check_regular_file(p, "parameter file (relative to the scenario file)",
+                       source=str(scenario_path), key="parameters.file")  # fmt: skip
     return p
