@@ -24,7 +24,7 @@ from typing import Any
 
 import yaml
 
-from kneesim.errors import KneesimUserError
+from kneesim.errors import KneesimUserError, cut_middle
 
 #: Largest text file read (scenario, parameter set, bone profiles, CSV) [bytes]. The
 #: shipped files are below 20 kB; a 1000-frequency scenario is about 10 kB.
@@ -39,6 +39,8 @@ MAX_TABLE_ROWS = 100_000
 #: libyaml's parser when PyYAML was built with it (about 30 times faster; its own nesting
 #: limit of 1000 levels is a clean YAML error), else the pure-Python one.
 YAML_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+#: Longest path of a referenced file kept in a message (the reason must stay visible).
+MAX_NAMED_PATH_CHARS = 80
 _COLLECTION_START = (yaml.MappingStartEvent, yaml.SequenceStartEvent)
 _COLLECTION_END = (yaml.MappingEndEvent, yaml.SequenceEndEvent)
 _KIND = {stat.S_ISDIR: "a directory", stat.S_ISCHR: "a character device",
@@ -57,7 +59,7 @@ def _where(path: Path, source: str | None, key: str | None) -> dict[str, str | N
 
 def _named(path: Path, what: str, source: str | None) -> str:
     """``quadriceps table /x.csv`` when another file names it; ``scenario file`` otherwise."""
-    return f"{what} {path}" if source else f"{what} file"
+    return f"{what} {cut_middle(path, MAX_NAMED_PATH_CHARS)}" if source else f"{what} file"
 
 
 def check_regular_file(path: Path, what: str, *, source: str | None = None,
