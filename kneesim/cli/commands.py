@@ -11,7 +11,7 @@ from typing import Annotated
 import typer
 import yaml
 
-from kneesim.cli.app import EXIT_FAILED, app, console, err_console, fail_usage
+from kneesim.cli.app import EXIT_FAILED, app, console, err_console, fail_usage, red
 from kneesim.errors import KneesimUserError
 
 
@@ -68,18 +68,29 @@ class ConsoleReporter:
 def run(
     scenario: Annotated[Path, typer.Argument(help="scenario YAML file")],
     output: Annotated[Path | None, typer.Option("-o", "--output", help="HDF5 output")] = None,
-) -> None:
+    force: Annotated[bool, typer.Option(
+        "--force", help="replace an existing kneesim result of another kind")] = False,
+) -> None:  # fmt: skip
     """Run a scenario (a single run or a sweep) and write an HDF5 result."""
     from kneesim.cli.study import exit_if_sweep
+    from kneesim.output.hdf5 import output_lock
     from kneesim.runner import run_scenario
+    from kneesim.study.interrupts import EXIT_INTERRUPTED, Interrupted, run_interruptible
+    from kneesim.study.preflight import check_run_output
 
-    exit_if_sweep(scenario, output)
+    exit_if_sweep(scenario, output, force)
     reporter = ConsoleReporter(sys.stderr.isatty())
     try:
-        summary = run_scenario(scenario, output, reporter)
+        out = check_run_output(scenario, output, force)
+        with output_lock(out):
+            summary = run_interruptible(lambda: run_scenario(scenario, output, reporter), out)
     except KneesimUserError as exc:
         reporter.close()
         fail_usage(exc)
+    except Interrupted as exc:
+        reporter.close()
+        err_console.print(red("interrupted", f": {exc}"), highlight=False)
+        raise typer.Exit(EXIT_INTERRUPTED) from None
     reporter.close()
     if summary.equilibrium.get("status") == "ok":
         err_console.print(
@@ -88,13 +99,14 @@ def run(
         )
     err_console.print(f"wrote {summary.output} ({summary.wall_time_s:.1f} s)", highlight=False)
     if summary.failed:
-        err_console.print("[red]some cases failed; partial results were kept[/]")
+        err_console.print(red("some cases failed; partial results were kept"))
         raise typer.Exit(EXIT_FAILED)
 
 
 @app.command()
 def validate(scenario: Annotated[Path, typer.Argument(help="scenario YAML file")]) -> None:
     """Check a scenario (schema, ranges, parameter file) without running it."""
+    from kneesim.config.limits import check_work, estimate_work
     from kneesim.exercises.base import build_knee
     from kneesim.exercises.registry import get_exercise, load_scenario
     from kneesim.study.schema import is_sweep_file
@@ -105,6 +117,7 @@ def validate(scenario: Annotated[Path, typer.Argument(help="scenario YAML file")
     try:
         sc, _ = load_scenario(scenario)
         exercise = get_exercise(sc.exercise, str(scenario))
+        check_work(estimate_work(sc), str(scenario))
         build_knee(sc, scenario)
         exercise.settings(sc, str(scenario))  # reads and checks any file the block names
     except KneesimUserError as exc:
@@ -115,11 +128,13 @@ def validate(scenario: Annotated[Path, typer.Argument(help="scenario YAML file")
 
 def _validate_sweep(scenario: Path) -> None:
     """``kneesim validate`` of a sweep file: the grid is resolved, nothing runs."""
+    from kneesim.study.preflight import check_sweep_work
     from kneesim.study.schema import load_sweep_scenario
     from kneesim.study.sweep import sweep_shape
 
     try:
         sweep, _ = load_sweep_scenario(scenario)
+        check_sweep_work(sweep, str(scenario))
         shape, n_cases = sweep_shape(sweep, str(scenario))
     except KneesimUserError as exc:
         fail_usage(exc)
@@ -144,10 +159,14 @@ def plot(
     output: Annotated[Path | None, typer.Option("-o", "--output", help="PNG path")] = None,
 ) -> None:
     """Plot a result file (time response, frequency response, drawer test) as PNG."""
+    from kneesim.output.result_files import reading_result
     from kneesim.runner import plot_result
+    from kneesim.study.preflight import check_plot
 
     try:
-        written = plot_result(result, output)
+        check_plot(result, output)
+        with reading_result(result):
+            written = plot_result(result, output)
     except KneesimUserError as exc:
         fail_usage(exc)
     for p in written:
@@ -275,16 +294,21 @@ def fit_viscoelastic(
 
 def _split_fibres(curves: Path, ligament: str, result: Path | None, output: Path | None):
     from kneesim.analysis.fibre_split import split_curves, write_fibre_curves
+    from kneesim.output.result_files import check_result_file, reading_result
+    from kneesim.study.preflight import check_split_output
 
+    target = output or curves.with_name(f"{curves.stem}_{ligament}_fibres.csv")
     try:
         if result is None:
             raise KneesimUserError("--split needs --fibre-forces RESULT.h5", key="--fibre-forces")
-        factors, rows = split_curves(curves, result, ligament)
+        check_split_output(target, curves, result)
+        check_result_file(result, formats=None)
+        with reading_result(result):
+            factors, rows = split_curves(curves, result, ligament)
     except KneesimUserError as exc:
         fail_usage(exc)
     names = {"ACL": ["a1"], "PCL": ["a1"], "MCL": ["a3", "a4"]}[ligament]
     console.print(f"{ligament} split factors: " + ", ".join(
         f"{n} = {a:.6g}" for n, a in zip(names, factors, strict=True)), highlight=False)
-    target = output or curves.with_name(f"{curves.stem}_{ligament}_fibres.csv")
     write_fibre_curves(target, rows, ligament, factors, str(result))
     console.print(f"wrote {target}", highlight=False)

@@ -16,8 +16,9 @@ from typing import Annotated
 import typer
 from rich.table import Table
 
-from kneesim.cli.app import EXIT_FAILED, app, console, err_console, fail_usage
+from kneesim.cli.app import EXIT_FAILED, app, console, err_console, fail_usage, red
 from kneesim.errors import KneesimUserError
+from kneesim.study.interrupts import check_requested
 
 #: Seconds between progress lines when stderr is not a terminal.
 PLAIN_PROGRESS_INTERVAL_S = 10.0
@@ -64,8 +65,9 @@ class SweepConsoleReporter:
         return (time.perf_counter() - self._start) / ran * (self._total - done)
 
     def case_finished(self, record, label: str, done: int, failed: int) -> None:
+        check_requested()  # Ctrl-C inside a case run in this process (-j 1)
         if record.status != "ok":
-            err_console.print(f"[red]failed[/]: {label}: {record.message}", highlight=False)
+            err_console.print(red("failed", f": {label}: {record.message}"), highlight=False)
         self.tick(done, failed)
 
     def tick(self, done: int, failed: int) -> None:
@@ -158,20 +160,27 @@ def print_sweep_summary(summary) -> None:
     _print_failures(summary)
 
 
-def _run_sweep_cli(scenario, source: str, output: Path | None, execution, resume: bool) -> None:
+def _run_sweep_cli(scenario, source: str, output: Path | None, execution, resume: bool,
+                   force: bool = False) -> None:  # fmt: skip
     """Run a validated sweep with progress and the summary; always raises ``typer.Exit``."""
+    from kneesim.output.hdf5 import output_lock
+    from kneesim.study.interrupts import Interrupted, run_interruptible
+    from kneesim.study.preflight import check_sweep_output
     from kneesim.study.sweep import run_sweep
 
     reporter = SweepConsoleReporter(sys.stderr.isatty())
     try:
-        summary = run_sweep(scenario, source, output, execution=execution, resume=resume,
-                            reporter=reporter)  # fmt: skip
+        out = check_sweep_output(scenario, source, output, resume, force)
+        with output_lock(out):  # SystemError: Ctrl-C inside a compiled serial case
+            summary = run_interruptible(lambda: run_sweep(
+                scenario, source, output, execution=execution, resume=resume,
+                reporter=reporter), out)  # fmt: skip
     except KneesimUserError as exc:
         reporter.close()
         fail_usage(exc)
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, Interrupted):
         reporter.close()
-        err_console.print("[red]interrupted[/]: finished cases are kept; rerun with --resume")
+        err_console.print(red("interrupted", ": finished cases are kept; rerun with --resume"))
         raise typer.Exit(EXIT_INTERRUPTED) from None
     reporter.close()
     print_sweep_summary(summary)
@@ -179,12 +188,12 @@ def _run_sweep_cli(scenario, source: str, output: Path | None, execution, resume
                       f"reused, {summary.n_failed} failed, {summary.wall_time_s:.1f} s)",
                       highlight=False)  # fmt: skip
     if summary.failed:
-        err_console.print("[red]some cases failed; the others were kept[/]")
+        err_console.print(red("some cases failed; the others were kept"))
         raise typer.Exit(EXIT_FAILED)
     raise typer.Exit(0)
 
 
-def exit_if_sweep(scenario: Path, output: Path | None = None) -> None:
+def exit_if_sweep(scenario: Path, output: Path | None = None, force: bool = False) -> None:
     """For ``kneesim run``: if ``scenario`` is a sweep file, run it and exit; else return."""
     from kneesim.study.schema import is_sweep_file, load_sweep_scenario
     from kneesim.study.sweep import ExecutionSettings
@@ -195,7 +204,7 @@ def exit_if_sweep(scenario: Path, output: Path | None = None) -> None:
         sweep, _ = load_sweep_scenario(scenario)
     except KneesimUserError as exc:
         fail_usage(exc)
-    _run_sweep_cli(sweep, str(scenario), output, ExecutionSettings(), resume=False)
+    _run_sweep_cli(sweep, str(scenario), output, ExecutionSettings(), resume=False, force=force)
 
 
 def _grid_scenario(scenario: Path | None, ligament, strength, frequencies, model,
@@ -253,6 +262,8 @@ def sweep(
         "--resume", help="reuse the finished cases of the output file")] = False,
     save_histories: Annotated[bool, typer.Option(
         "--save-histories", help="store full time histories of every case")] = False,
+    force: Annotated[bool, typer.Option(
+        "--force", help="replace an existing kneesim result of another kind")] = False,
 ) -> None:  # fmt: skip
     """Ligament-deficiency x ligament-model sweep: of the nervous-leg test over frequencies,
     or of the knee extension, passive flexion or a laxity test with --scenario."""
@@ -265,7 +276,7 @@ def sweep(
     except KneesimUserError as exc:
         fail_usage(exc)
     execution = ExecutionSettings(executor=executor, workers=workers, scheduler=scheduler)
-    _run_sweep_cli(sc, source, output, execution, resume)
+    _run_sweep_cli(sc, source, output, execution, resume, force)
 
 
 @app.command()

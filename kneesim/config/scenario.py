@@ -7,7 +7,9 @@ imports the exercises.
 
 Every field documents its unit. Unknown keys are rejected (``extra="forbid"``), so a typo
 is an error with the file and the dotted key, never a silently ignored setting. Strength
-fractions may be written as ``0.05`` or ``"5%"``.
+fractions may be written as ``0.05`` or ``"5%"``. Every number must be finite and within
+its stated range; lists that drive work are bounded (:mod:`kneesim.config.limits`), and a
+period of every nervous-leg frequency must fit within ``max_duration_s``.
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ from pydantic import (
 )
 
 from kneesim.anatomy import FIBRE_NAMES, LIGAMENT_FIBRES
+from kneesim.config.limits import MAX_FREQUENCIES, check_list_sizes
 from kneesim.config.yaml_io import validation_error_to_user_error
 
 #: Table 6 of the thesis: A f^2 = 0.625 m Hz^2, i.e. a constant acceleration amplitude
@@ -50,19 +53,24 @@ def _frequency_list(value: Any) -> Any:
 
 
 Fraction = Annotated[float, BeforeValidator(_fraction), Field(ge=0.0, le=1.0)]
-PositiveHz = Annotated[float, Field(gt=0.0, le=1000.0)]
+#: Excitation frequency range [Hz]: below 0.1 Hz a period outlasts any sensible run.
+MIN_FREQUENCY_HZ, MAX_FREQUENCY_HZ = 0.1, 1000.0
+PositiveHz = Annotated[float, Field(ge=MIN_FREQUENCY_HZ, le=MAX_FREQUENCY_HZ)]
+#: Largest integrator step budget per run [-] (the compiled solvers count in int64).
+MAX_SOLVER_STEPS = 100_000_000
 
 
 class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
 class Excitation(_Strict):
     frequencies_hz: Annotated[list[PositiveHz], BeforeValidator(_frequency_list)] = Field(
         default_factory=lambda: [5.0, 10.0, 15.0, 20.0, 22.5, 25.0, 27.5, 30.0, 32.5, 35.0,
                                  37.5, 40.0],  # fmt: skip
-        min_length=1,
-        description="ankle excitation frequency or list [Hz]; default: thesis Table 6",
+        min_length=1, max_length=MAX_FREQUENCIES,
+        description="ankle excitation frequency or list [Hz], 0.1-1000 Hz; default: thesis "
+        "Table 6",
     )
     amplitude_law: Literal["table6", "constant_acceleration", "explicit"] = Field(
         "table6",
@@ -70,7 +78,8 @@ class Excitation(_Strict):
         "explicit: amplitudes_m, one per frequency",
     )
     acceleration_m_per_s2: float = Field(
-        TABLE6_ACCELERATION_M_PER_S2, gt=0, description="for constant_acceleration [m/s^2]"
+        TABLE6_ACCELERATION_M_PER_S2, gt=0, le=1000.0,
+        description="for constant_acceleration [m/s^2], at most 1000 (about 100 g)"
     )
     amplitudes_m: list[Annotated[float, Field(gt=0, lt=0.1)]] | None = Field(
         None, description="for explicit: ankle amplitude per frequency [m]"
@@ -98,7 +107,7 @@ class Excitation(_Strict):
 class SteadyState(_Strict):
     rtol: float = Field(1e-4, gt=0, lt=1, description="relative amplitude change per period [-]")
     consecutive_periods: int = Field(3, ge=1, le=100, description="periods that must agree")
-    min_periods: int = Field(6, ge=1, description="periods run at least [-]")
+    min_periods: int = Field(6, ge=1, le=10_000, description="periods run at least [-]")
     max_duration_s: float = Field(4.0, gt=0, le=600, description="simulated time limit [s]")
     samples_per_period: int = Field(100, ge=16, le=10000, description="output samples per period")
 
@@ -123,8 +132,9 @@ class Solver(_Strict):
                                "default per method (dopri5 1e-6, rosenbrock23 1e-4)")
     atol: float | None = Field(None, gt=0, lt=1e-2, description="absolute tolerance "
                                "[rad, rad/s]; default per method (1e-9, 1e-7)")
-    max_step_s: float = Field(1e-3, gt=0, le=1, description="largest step [s]")
-    max_steps: int = Field(5_000_000, ge=100, description="step limit per run [-]")
+    max_step_s: float = Field(1e-3, ge=1e-7, le=1, description="largest step [s]")
+    max_steps: int = Field(5_000_000, ge=100, le=MAX_SOLVER_STEPS,
+                           description="step limit per run [-]")
 
     def resolved(self, ligament_model: str) -> tuple[str, float, float]:
         """Integrator name, rtol and atol actually used for a ligament model (``auto`` is
@@ -179,6 +189,24 @@ class ScenarioBase(_Strict):
     solver: Solver = Field(default_factory=Solver)
     parameters: Parameters = Field(default_factory=Parameters)
     output: Output = Field(default_factory=Output)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _bounded_lists(cls, data: Any) -> Any:
+        check_list_sizes(data)
+        return data
+
+    @model_validator(mode="after")
+    def _frequencies_fit_the_duration(self) -> ScenarioBase:
+        if self.exercise != "nervous_leg":
+            return self
+        f, limit_s = min(self.excitation.frequencies_hz), self.steady_state.max_duration_s
+        if 1.0 / f > limit_s * (1 + 1e-9):
+            raise ValueError(
+                f"excitation.frequencies_hz: a period at {f:g} Hz lasts {1.0 / f:.4g} s, more "
+                f"than steady_state.max_duration_s = {limit_s:g} s; raise max_duration_s (at "
+                "most 600) or drop the frequency")  # fmt: skip
+        return self
 
     @model_validator(mode="after")
     def _known_names(self) -> ScenarioBase:

@@ -36,8 +36,9 @@ import numpy as np
 import yaml
 from pydantic import BaseModel
 
+from kneesim.config.inputs import check_regular_file
 from kneesim.config.scenario import ScenarioBase
-from kneesim.errors import KneesimUserError, SolverFailure
+from kneesim.errors import NUMERICAL_FAILURES, KneesimUserError, SolverFailure
 from kneesim.model.integrate import SolverOptions
 from kneesim.model.knee import KneeModel, build_knee_model
 from kneesim.output.case_sweep_results import CaseSweepLayout
@@ -95,11 +96,8 @@ def resolve_parameter_file(scenario: ScenarioBase, scenario_path: Path) -> Path 
         return None
     p = Path(scenario.parameters.file)
     p = p if p.is_absolute() else Path(scenario_path).parent / p
-    if not p.is_file():
-        raise KneesimUserError(
-            f"parameter file {p} not found; give a path relative to the scenario file",
-            source=str(scenario_path), key="parameters.file",
-        )  # fmt: skip
+    check_regular_file(p, "parameter file (relative to the scenario file)",
+                       source=str(scenario_path), key="parameters.file")  # fmt: skip
     return p
 
 
@@ -260,7 +258,7 @@ class Exercise:
         try:
             result = self.solve(run.knee, run.strengths, run.viscoelastic, run.settings,
                                 run.options)  # fmt: skip
-        except SolverFailure as exc:
+        except NUMERICAL_FAILURES as exc:
             run.fail(self.title, exc)
             return
         run.write_new(lambda f: self.write(f.create_group(self.result_group), result,

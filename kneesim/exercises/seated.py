@@ -16,7 +16,7 @@ import h5py
 import numpy as np
 from scipy.optimize import least_squares
 
-from kneesim.errors import SolverFailure
+from kneesim.errors import NUMERICAL_FAILURES, SolverFailure
 from kneesim.exercises.base import Exercise, SingleRun
 from kneesim.geometry.curves import fit_circle
 from kneesim.geometry.frames import rotation, to_global
@@ -213,7 +213,7 @@ def seated_start(run: SingleRun, status: str) -> SeatedEquilibrium | None:
     flexion_rad = float(np.radians(run.scenario.knee.flexion_deg))
     try:
         eq = solve_seated_equilibrium(run.knee, run.strengths, flexion_rad)
-    except SolverFailure as exc:
+    except NUMERICAL_FAILURES as exc:
         run.fail("equilibrium", exc)
         run.summary.equilibrium = {"status": "failed", "message": str(exc)}
         return None
