@@ -100,7 +100,7 @@ def timed(fn, repeats=REPEATS):
 
 
 def extension_figures(knee, strengths, figures: dict[str, float]) -> None:
-    """Knee extension (issue 4): three-body RHS and full 90-0 deg extension wall time."""
+    """Knee extension: three-body RHS and full 90-0 deg extension wall time."""
     settings = KneeExtensionSettings()
     eq = solve_extension_equilibrium(knee, strengths, settings)
     for visco, label in ((True, "viscoelastic"), (False, "elastic")):
