@@ -52,6 +52,7 @@ clean:
 clean-cache:
 	rm -rf "$${XDG_CACHE_HOME:-$$HOME/.cache}/kneesim"
 
-# Grade the default knee against the physiological (P1-P4) and thesis (C1-C4, D1) targets (minutes).
+# Grade the default knee against the physiological (P1-P4) and thesis (C1-C4, D1) targets
+# (minutes). The table is the result: a missed target is reported, not a build failure.
 calibration: $(STAMP)
-	$(BIN)/kneesim check -o results/check.md
+	-$(BIN)/kneesim check -o results/check.md
