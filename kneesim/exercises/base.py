@@ -26,6 +26,7 @@ What a subclass provides (``docs/adding-an-exercise.md`` walks through it):
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -177,7 +178,7 @@ class SingleRun:
         self.reporter.message(f"{what} failed: {exc}")
 
 
-class Exercise:
+class Exercise(ABC):
     """Base class of the exercises; see the module docstring for what a subclass provides.
 
     The default :meth:`run` is one :meth:`solve` written by :meth:`write` into the group
@@ -209,9 +210,9 @@ class Exercise:
 
     # -- settings and checks ------------------------------------------------------------
 
+    @abstractmethod
     def settings(self, scenario: ScenarioBase, source: str) -> Any:
         """SI settings of one case from the validated scenario (files read and checked)."""
-        raise NotImplementedError(f"{type(self).__name__} must define settings()")
 
     def check_knee(self, knee: KneeModel, source: str) -> None:
         """Reject a parameter set this exercise cannot run on (a user error)."""
@@ -228,12 +229,16 @@ class Exercise:
 
     def solve(self, knee: KneeModel, strengths: np.ndarray, viscoelastic: bool, settings: Any,
               options: SolverOptions) -> Any:  # fmt: skip
-        """Run one case; returns the exercise's result (raises SolverFailure on failure)."""
-        raise NotImplementedError(f"{type(self).__name__} must define solve()")
+        """Run one case; returns the exercise's result (raises SolverFailure on failure).
 
+        An exercise whose single run is more than one case (the nervous leg's frequencies)
+        overrides :meth:`run` instead and has no single-case solve.
+        """
+        raise TypeError(f"{type(self).__name__} runs its cases in run(), not solve()")
+
+    @abstractmethod
     def write(self, group: h5py.Group, result: Any, scenario: ScenarioBase | None) -> None:
         """Store ``result`` in ``group`` (``scenario`` None inside a sweep file)."""
-        raise NotImplementedError(f"{type(self).__name__} must define write()")
 
     def status(self, result: Any) -> str:
         """``ok`` or ``failed`` for a result that came back (default ok)."""
