@@ -91,3 +91,27 @@ def test_check_rejects_an_unknown_report_format(tmp_path):
     )  # fmt: skip
     assert proc.returncode == 2
     assert ".json, .md or .csv" in proc.stderr
+
+
+def test_a_test_without_equilibrium_is_reported_missed_not_raised(monkeypatch):
+    """A laxity test that finds no equilibrium (nothing restrains a torn knee) is graded
+    as missed with the solver's reason, and the other targets are still graded."""
+    from kneesim.errors import SolverFailure
+    from kneesim.study import check
+
+    def graded(*ids):
+        return lambda knee: tuple(check.TargetResult(i, "t", "x", "ok", True) for i in ids)
+
+    def unrestrained(knee):
+        raise SolverFailure("laxity test: no tibial equilibrium at 90.00 deg flexion")
+
+    monkeypatch.setattr(check, "check_seated", graded("P1", "C1"))
+    monkeypatch.setattr(check, "check_passive_flexion", graded("P2", "P3"))
+    monkeypatch.setattr(check, "check_lachman", graded("P4a"))
+    monkeypatch.setattr(check, "check_posterior_drawer", unrestrained)
+    results = {t.target_id: t for t in check.check_physiology(knee=None)}
+    assert list(results) == ["P1", "P2", "P3", "P4a", "P4b", "C1"]
+    assert not results["P4b"].passed
+    assert "no tibial equilibrium" in results["P4b"].value
+    assert results["P4b"].test == check.STATIC_TESTS["P4b"]
+    assert all(results[i].passed for i in ("P1", "P2", "P3", "P4a", "C1"))

@@ -39,6 +39,7 @@ import numpy as np
 
 from kneesim.analysis.resonance import interior_peak
 from kneesim.config.scenario import Solver
+from kneesim.errors import SolverFailure, one_line
 from kneesim.exercises.laxity import (
     KT1000_FORCE_N,
     LACHMAN_FLEXION_DEG,
@@ -84,6 +85,10 @@ MAX_ABOVE_RANGE = 0.05
 NERVOUS_LEG_METHOD = "rosenbrock23"
 NERVOUS_LEG_MAX_DURATION_S = 3.0
 DEFAULT_GRID_HZ = tuple(float(f) for f in np.arange(5.0, 40.5, 1.0))
+#: The static tests by target id (the name a failed test is reported under).
+STATIC_TESTS = {"P1": "seated 90 deg", "C1": "seated ankle reaction",
+                "P2": "passive flexion 0-120 deg", "P3": "contact point on the tibia, 0-90 deg",
+                "P4a": "Lachman 25 deg, 134 N", "P4b": "posterior drawer 90 deg, 134 N"}  # fmt: skip
 CONDITIONS = {"intact": {}, "ACL 10%": {"ACL": 0.10}, "ACL 5%": {"ACL": 0.05}}
 
 
@@ -204,8 +209,8 @@ def _laxity_mm(knee: KneeModel, deficiencies: dict, flexion_deg: float, force_n:
     return run_laxity(knee, resolve_strengths(deficiencies), block).final_translation_m * MM_PER_M
 
 
-def check_laxity(knee: KneeModel) -> tuple[TargetResult, TargetResult]:
-    """P4a (Lachman) and P4b (posterior drawer), intact and with the ligament torn."""
+def check_lachman(knee: KneeModel) -> tuple[TargetResult]:
+    """P4a: the Lachman test, intact and with the ACL torn."""
     intact = _laxity_mm(knee, {}, LACHMAN_FLEXION_DEG, KT1000_FORCE_N)
     torn = _laxity_mm(knee, {"ACL": 0.0}, LACHMAN_FLEXION_DEG, KT1000_FORCE_N)
     low, high = LACHMAN_INTACT_MM
@@ -216,23 +221,43 @@ def check_laxity(knee: KneeModel) -> tuple[TargetResult, TargetResult]:
         low <= intact <= high and torn - intact >= LACHMAN_TORN_EXTRA_MM,
         {"intact_mm": intact, "acl_torn_mm": torn},
     )  # fmt: skip
-    intact_p = -_laxity_mm(knee, {}, POSTERIOR_DRAWER_FLEXION_DEG, -KT1000_FORCE_N)
-    torn_p = -_laxity_mm(knee, {"PCL": 0.0}, POSTERIOR_DRAWER_FLEXION_DEG, -KT1000_FORCE_N)
+    return (p4a,)
+
+
+def check_posterior_drawer(knee: KneeModel) -> tuple[TargetResult]:
+    """P4b: the posterior drawer, intact and with the PCL torn."""
+    intact = -_laxity_mm(knee, {}, POSTERIOR_DRAWER_FLEXION_DEG, -KT1000_FORCE_N)
+    torn = -_laxity_mm(knee, {"PCL": 0.0}, POSTERIOR_DRAWER_FLEXION_DEG, -KT1000_FORCE_N)
     low, high = POSTERIOR_TORN_EXTRA_MM
     p4b = TargetResult(
         "P4b", "posterior drawer 90 deg, 134 N", f"intact <= {POSTERIOR_INTACT_MAX_MM:g} mm; "
-        f"PCL torn +{low:g}-{high:g} mm", f"intact {intact_p:.1f} mm, PCL torn {torn_p:.1f} mm "
-        f"(+{torn_p - intact_p:.1f})",
-        intact_p <= POSTERIOR_INTACT_MAX_MM and low <= torn_p - intact_p <= high,
-        {"intact_mm": intact_p, "pcl_torn_mm": torn_p},
+        f"PCL torn +{low:g}-{high:g} mm", f"intact {intact:.1f} mm, PCL torn {torn:.1f} mm "
+        f"(+{torn - intact:.1f})",
+        intact <= POSTERIOR_INTACT_MAX_MM and low <= torn - intact <= high,
+        {"intact_mm": intact, "pcl_torn_mm": torn},
     )  # fmt: skip
-    return p4a, p4b
+    return (p4b,)
+
+
+def _graded_or_failed(check, knee: KneeModel, ids: tuple[str, ...]) -> list[TargetResult]:
+    """``check(knee)``'s targets, or each of ``ids`` missed with the solver's reason when
+    the test finds no equilibrium (e.g. nothing restrains a torn knee): the rest of the
+    check still runs."""
+    try:
+        return list(check(knee))
+    except SolverFailure as exc:
+        reason = f"no result: {one_line(exc)}"
+        return [TargetResult(i, STATIC_TESTS[i], "-", reason, False, {"error": reason})
+                for i in ids]  # fmt: skip
 
 
 def check_physiology(knee: KneeModel) -> list[TargetResult]:
-    """P1-P4 and C1 (the static targets; seconds)."""
-    p1, c1 = check_seated(knee)
-    return [p1, *check_passive_flexion(knee), *check_laxity(knee), c1]
+    """P1-P4 and C1 (the static targets; seconds). A test without an equilibrium is
+    reported as missed, with the solver's reason, not raised."""
+    p1, c1 = _graded_or_failed(check_seated, knee, ("P1", "C1"))
+    return [p1, *_graded_or_failed(check_passive_flexion, knee, ("P2", "P3")),
+            *_graded_or_failed(check_lachman, knee, ("P4a",)),
+            *_graded_or_failed(check_posterior_drawer, knee, ("P4b",)), c1]  # fmt: skip
 
 
 # ------------------------------------------------------------------------------------------
