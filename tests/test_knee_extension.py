@@ -153,3 +153,22 @@ def test_remounted_model_equals_a_fresh_assembly(knee):
     assert reused.data.contact_curves_a is base.data.contact_curves_a  # shared, not rebuilt
     with pytest.raises(ValueError, match="coordinates"):
         remounted(base, {**mounts, "tibia": Fixed((0.0, 0.0, 0.0))})
+
+
+def test_a_knee_that_folds_instead_of_extending_stops_as_failed(knee):
+    """With the ACL torn the default knee does not extend from 90 deg (docs/model.md): the
+    run never integrates beyond the knee's range of motion, and stops there as failed with
+    the reason, keeping the trajectory up to that point."""
+    from kneesim.exercises.knee_extension import KNEE_FLEXION_MAX_RAD
+
+    strengths = resolve_strengths({"ACL": 0.0})
+    settings = replace(SETTINGS, max_duration_s=1.5)
+    eq = solve_extension_equilibrium(knee, strengths, settings)
+    model = knee_extension_model(knee, strengths, False, eq, settings)
+    r = run_knee_extension(model, eq, settings, SolverOptions(rtol=1e-6, atol=1e-9))
+    assert np.all(r.flexion_rad[:-1] <= KNEE_FLEXION_MAX_RAD)
+    folded = r.status == "failed" and "flexed past 160 deg" in r.message
+    assert r.reached_full_extension or folded, r.message
+    if folded:
+        assert r.flexion_rad[-1] > KNEE_FLEXION_MAX_RAD
+        assert len(r.time_s) == len(r.flexion_rad) > 1

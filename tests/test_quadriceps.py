@@ -146,7 +146,7 @@ def test_no_quadriceps_without_a_drive(knee):
 
 
 def test_lenhart2015_table_is_its_documented_derivation():
-    """F = (2 m g d cos(phi) + I_knee alpha) / r_q with the set's own shank (its header)."""
+    """F = (2 m g d |cos(phi)| + I_knee alpha) / r_q with the set's own shank (its header)."""
     from kneesim.forces.quadriceps import read_table_csv
     from kneesim.parameters import data_path, load_parameter_set, parameter_set_path
 
@@ -159,6 +159,6 @@ def test_lenhart2015_table_is_its_documented_derivation():
     margin, alpha, moment_arm = 2.0, 4.0, 0.040  # the header's estimates
     path = data_path(params.quadriceps.force_table)
     flexion, force = read_table_csv(path, str(path), "quadriceps.force_table")
-    expected = (margin * mass * params.gravity_m_per_s2 * d * np.cos(np.minimum(flexion,
-                np.pi / 2)) + inertia * alpha) / moment_arm  # fmt: skip
+    gravity_moment = mass * params.gravity_m_per_s2 * d * np.abs(np.cos(flexion))
+    expected = (margin * gravity_moment + inertia * alpha) / moment_arm
     np.testing.assert_allclose(force, expected, atol=0.05)  # rows rounded to 0.1 N

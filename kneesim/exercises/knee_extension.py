@@ -69,6 +69,10 @@ CONTINUATION_START_RAD = np.deg2rad(10.0)
 CONTINUATION_STEP_RAD = np.deg2rad(5.0)
 #: Outline samples used to find the guess's gap [-] (spacing < 0.2 mm).
 GUESS_SAMPLES = 400
+#: Largest knee flexion of a run [rad]: beyond the knee's range of motion (about 157 deg
+#: at most in deep squatting, Hemmerich et al. 2006, J Orthop Res 24:770) the tibia has
+#: left the femur, and the run stops as failed instead of integrating a dislocation.
+KNEE_FLEXION_MAX_RAD = np.deg2rad(160.0)
 #: Iteration limit of the full-extension event search [-].
 EVENT_MAX_ITERATIONS = 60
 #: Residual accepted as equilibrium: force [N] and moment [N m] per body.
@@ -280,6 +284,17 @@ def run_knee_extension(
             stats[key] += getattr(seg, key)
         samples = seg.samples[: seg.n_filled]
         flex = _flexion(model, samples)
+        beyond = np.nonzero(flex > KNEE_FLEXION_MAX_RAD)[0]
+        if beyond.size:  # the knee folds past anatomy: the tibia has left the femur
+            k = int(beyond[0]) + 1
+            times.append(t_eval[:k])
+            states.append(samples[:k])
+            t, y = float(t_eval[k - 1]), samples[k - 1]
+            status = "failed"
+            message = (f"the knee flexed past {np.rad2deg(KNEE_FLEXION_MAX_RAD):g} deg at "
+                       f"t = {t:.4g} s instead of extending: the quadriceps cannot extend "
+                       "this knee from the start pose and the tibia leaves the femur")
+            break
         hit = np.nonzero(flex <= 0.0)[0]
         if hit.size:
             k = int(hit[0])
