@@ -155,20 +155,33 @@ def test_remounted_model_equals_a_fresh_assembly(knee):
         remounted(base, {**mounts, "tibia": Fixed((0.0, 0.0, 0.0))})
 
 
-def test_a_knee_that_folds_instead_of_extending_stops_as_failed(knee):
-    """With the ACL torn the default knee does not extend from 90 deg (docs/model.md): the
-    run never integrates beyond the knee's range of motion, and stops there as failed with
-    the reason, keeping the trajectory up to that point."""
-    from kneesim.exercises.knee_extension import KNEE_FLEXION_MAX_RAD
-
+def test_acl_torn_knee_starts_with_the_patella_on_the_trochlea_and_extends(knee, equilibrium):
+    """Without an ACL the seated tibia sits a few millimetres anterior; the patella's start
+    equilibrium is carried there from the intact pose, so it stays on the trochlea (a
+    straight quadriceps-tendon line with the patella off the femur is also an equilibrium,
+    a spurious one), and the knee extends."""
     strengths = resolve_strengths({"ACL": 0.0})
-    settings = replace(SETTINGS, max_duration_s=1.5)
-    eq = solve_extension_equilibrium(knee, strengths, settings)
-    model = knee_extension_model(knee, strengths, False, eq, settings)
-    r = run_knee_extension(model, eq, settings, SolverOptions(rtol=1e-6, atol=1e-9))
-    assert np.all(r.flexion_rad[:-1] <= KNEE_FLEXION_MAX_RAD)
-    folded = r.status == "failed" and "flexed past 160 deg" in r.message
-    assert r.reached_full_extension or folded, r.message
-    if folded:
-        assert r.flexion_rad[-1] > KNEE_FLEXION_MAX_RAD
-        assert len(r.time_s) == len(r.flexion_rad) > 1
+    eq = solve_extension_equilibrium(knee, strengths, SETTINGS)
+    assert np.max(np.abs(eq.residual)) <= EQUILIBRIUM_FORCE_TOL_N
+    assert np.linalg.norm(eq.patella_pose[:2] - equilibrium.patella_pose[:2]) < 5e-3  # [m]
+    model = knee_extension_model(knee, strengths, False, eq, SETTINGS)
+    r = run_knee_extension(model, eq, SETTINGS, SolverOptions(rtol=1e-6, atol=1e-9))
+    assert np.hypot(*r.contact[0, 1, :2]) > 1.0  # PF contact at the start [N]
+    assert r.status == "ok" and r.reached_full_extension, r.message
+
+
+def test_a_knee_that_folds_past_the_range_of_motion_stops_as_failed(knee, equilibrium,
+                                                                     monkeypatch):
+    """The run never integrates past the knee's range of motion: it stops as failed with
+    the reason and keeps the trajectory so far (here the limit is lowered below the start
+    flexion, so the first sample is past it)."""
+    from kneesim.exercises import knee_extension
+
+    monkeypatch.setattr(knee_extension, "KNEE_FLEXION_MAX_RAD", np.deg2rad(89.5))
+    settings = replace(SETTINGS, max_duration_s=0.05)
+    model = knee_extension_model(knee, resolve_strengths({}), False, equilibrium, settings)
+    r = run_knee_extension(model, equilibrium, settings, SolverOptions(rtol=1e-6, atol=1e-9))
+    assert r.status == "failed" and not r.reached_full_extension
+    assert "flexed past 89.5 deg" in r.message and "instead of extending" in r.message
+    assert len(r.time_s) == len(r.flexion_rad) == 2  # the start and the first sample past it
+    assert r.flexion_rad[-1] > np.deg2rad(89.5)

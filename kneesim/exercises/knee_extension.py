@@ -67,6 +67,9 @@ PATELLA_GUESS_PENETRATION_M = 2e-5
 #: Continuation of the starting equilibrium: first flexion and step [rad].
 CONTINUATION_START_RAD = np.deg2rad(10.0)
 CONTINUATION_STEP_RAD = np.deg2rad(5.0)
+#: Halvings of a continuation step whose patella solve does not converge [-] (a step down to
+#: 1/64 of 5 deg and of the change of tibia pose).
+CONTINUATION_MAX_HALVINGS = 6
 #: Outline samples used to find the guess's gap [-] (spacing < 0.2 mm).
 GUESS_SAMPLES = 400
 #: Largest knee flexion of a run [rad]: beyond the knee's range of motion (about 157 deg
@@ -184,13 +187,19 @@ def solve_extension_equilibrium(
     femur_pose = np.array([0.0, 0.0, FEMUR_HORIZONTAL_RAD])
     patella = initial_patella_pose(knee, femur_pose, flexions[0])
     centre = to_global(femur_pose, knee.quadriceps.wrap_centre_m)
-    previous, total = flexions[0], 0
+    # The path of bone poses the patella follows: the intact knee's seated pose at the first
+    # flexion (where the guess converges), then this knee's at every step. The ligaments do
+    # not act on the patella, so its equilibrium depends on these poses only.
+    intact = solve_seated_equilibrium(knee, np.ones_like(strengths), float(flexions[0]))
+    path = [(intact.femur_pose, intact.tibia_pose)]
     for flexion in flexions:
         seated = solve_seated_equilibrium(knee, strengths, float(flexion))
-        patella = _rolled(patella, centre, flexion - previous)
-        patella, res, nfev = _solve_patella(knee, probe, scratch, seated.femur_pose,
-                                            seated.tibia_pose, patella)  # fmt: skip
-        previous, total = flexion, total + nfev
+        path.append((seated.femur_pose, seated.tibia_pose))
+    total = 0
+    for (femur_a, tibia_a), (femur_b, tibia_b) in zip(path[:-1], path[1:], strict=True):
+        patella, res, nfev = _follow_poses(knee, probe, scratch, centre, patella,
+                                           (femur_a, tibia_a), (femur_b, tibia_b))  # fmt: skip
+        total += nfev
     if np.max(np.abs(res)) > EQUILIBRIUM_FORCE_TOL_N:
         raise SolverFailure(
             f"knee-extension equilibrium not found at {np.rad2deg(target):.1f} deg: "
@@ -200,6 +209,24 @@ def solve_extension_equilibrium(
     preload = float(np.interp(target, table[0], table[1]))
     return ExtensionEquilibrium(target, seated.femur_pose, seated.tibia_pose, patella, preload,
                                 res, total)  # fmt: skip
+
+
+def _follow_poses(knee, probe, scratch, centre, patella, start, end, depth=0):
+    """The patella's equilibrium carried from the bone poses ``start`` to ``end`` (each a
+    ``(femur_pose, tibia_pose)`` pair), the guess rolled about the trochlear circle by the
+    change of knee flexion; a step whose solve does not converge is halved, up to
+    :data:`CONTINUATION_MAX_HALVINGS` times."""
+    flexion = [f[2] - t[2] for f, t in (start, end)]
+    guess = _rolled(patella, centre, flexion[1] - flexion[0])
+    solved, res, nfev = _solve_patella(knee, probe, scratch, end[0], end[1], guess)
+    if np.max(np.abs(res)) <= EQUILIBRIUM_FORCE_TOL_N or depth >= CONTINUATION_MAX_HALVINGS:
+        return solved, res, nfev
+    middle = tuple(0.5 * (a + b) for a, b in zip(start, end, strict=True))
+    patella, _, n1 = _follow_poses(knee, probe, scratch, centre, patella, start, middle,
+                                   depth + 1)  # fmt: skip
+    patella, res, n2 = _follow_poses(knee, probe, scratch, centre, patella, middle, end,
+                                     depth + 1)  # fmt: skip
+    return patella, res, nfev + n1 + n2
 
 
 def _rolled(pose, centre, angle):
