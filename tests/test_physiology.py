@@ -115,3 +115,19 @@ def test_a_test_without_equilibrium_is_reported_missed_not_raised(monkeypatch):
     assert "no tibial equilibrium" in results["P4b"].value
     assert results["P4b"].test == check.STATIC_TESTS["P4b"]
     assert all(results[i].passed for i in ("P1", "P2", "P3", "P4a", "C1"))
+
+
+def test_strain_rates_outside_the_fitted_range_are_counted_among_all_and_taut_fibres(knee):
+    """The check reports the share of fibre samples outside the strain-rate factor's fitted
+    range, of all samples and of the taut ones (where the factor acts); in a vibrated knee
+    taut fibres also shorten, half of each cycle, below the loading range."""
+    from kneesim.study.check import CheckReport, frequency_response, report_rows
+
+    amplitudes, fractions = frequency_response(knee, {"ACL": 0.05}, [40.0], max_duration_s=0.5)
+    assert amplitudes.shape == (1,) and 0.3 < amplitudes[0] < 1.0
+    assert set(fractions) == {"above", "below", "taut_above", "taut_below"}
+    assert all(0.0 <= v <= 1.0 for v in fractions.values())
+    assert fractions["taut_below"] > 0.1
+    rows = report_rows(CheckReport("x", (), (40.0,), {"ACL 5%": amplitudes.tolist()},
+                                   {"ACL 5%": fractions}))  # fmt: skip
+    assert [r[1] for r in rows if r[0] == "alpha"][-1].startswith("of the taut fibre samples")

@@ -28,7 +28,8 @@ D1     ACL 5 %: at its peak frequency, at least 10 % above the intact knee there
 Also reported, per nervous-leg condition: the fraction of fibre samples whose strain rate
 was above the range the strain-rate factor was fitted on (held at ``alpha(r_max)``; target
 under 5 %), and the fraction below it (shortening or nearly static fibres, held at
-``alpha(r_min)`` by design: Eq. 41 is fitted on loading curves).
+``alpha(r_min)`` by design: Eq. 41 is fitted on loading curves); and both among the taut
+fibre samples only, where the factor acts (a slack fibre carries no force whatever alpha).
 """
 
 from __future__ import annotations
@@ -56,7 +57,7 @@ from kneesim.exercises.nervous_leg import (
 from kneesim.exercises.passive_flexion import PassiveFlexionBlock, run_passive_flexion
 from kneesim.exercises.seated import solve_seated_equilibrium
 from kneesim.model.integrate import SolverOptions
-from kneesim.model.kernel import FIB_STRAIN_RATE
+from kneesim.model.kernel import FIB_FORCE, FIB_STRAIN_RATE
 from kneesim.model.knee import KneeModel, resolve_strengths
 
 MM_PER_M = 1e3
@@ -275,17 +276,26 @@ def frequency_response(
     method, rtol, atol = Solver(method=NERVOUS_LEG_METHOD).resolved("viscoelastic")
     options = SolverOptions(rtol=rtol, atol=atol, method=method)
     ve = knee.viscoelastic
-    amplitudes, above, below, samples = [], 0, 0, 0
+    amplitudes = []
+    counts = dict.fromkeys(("above", "below", "samples", "taut_above", "taut_below", "taut"), 0)
     for f in grid_hz:
         st = NervousLegSettings(float(f), table6_amplitude_m(f), max_duration_s=max_duration_s)
         r = run_nervous_leg(nervous_leg_model(knee, strengths, True, eq, st), eq, st, options)
         amplitudes.append(r.relative_amplitude)
-        rate = r.fibre[:, :, FIB_STRAIN_RATE]
-        above += int(np.sum(rate > ve.rate_max_per_s))
-        below += int(np.sum(rate < ve.rate_min_per_s))
-        samples += rate.size
-    n = max(samples, 1)
-    return np.array(amplitudes), {"above": above / n, "below": below / n}
+        rate, taut = r.fibre[:, :, FIB_STRAIN_RATE], r.fibre[:, :, FIB_FORCE] > 0.0
+        fast, slow = rate > ve.rate_max_per_s, rate < ve.rate_min_per_s
+        counts["above"] += int(np.sum(fast))
+        counts["below"] += int(np.sum(slow))
+        counts["samples"] += rate.size
+        counts["taut_above"] += int(np.sum(fast & taut))
+        counts["taut_below"] += int(np.sum(slow & taut))
+        counts["taut"] += int(np.sum(taut))
+    n, n_taut = max(counts["samples"], 1), max(counts["taut"], 1)
+    return np.array(amplitudes), {
+        "above": counts["above"] / n, "below": counts["below"] / n,
+        # the samples where the factor acts: a slack fibre carries no force whatever alpha is
+        "taut_above": counts["taut_above"] / n_taut, "taut_below": counts["taut_below"] / n_taut,
+    }  # fmt: skip
 
 
 def _peak_text(peak) -> str:
@@ -352,6 +362,10 @@ def report_rows(report: CheckReport) -> list[tuple[str, str, str, str, str]]:
                      "PASS" if above < MAX_ABOVE_RANGE else "fail"))
         rows.append(("alpha", f"strain rate below the fitted range (shortening), {label}",
                      "held at alpha(r_min)", f"{below:.1%}", "info"))
+        if "taut_below" in fraction:
+            rows.append(("alpha", f"of the taut fibre samples: above / below the range, {label}",
+                         "the samples where alpha acts",
+                         f"{fraction['taut_above']:.1%} / {fraction['taut_below']:.1%}", "info"))
     return rows
 
 
