@@ -87,9 +87,11 @@ NERVOUS_LEG_METHOD = "rosenbrock23"
 NERVOUS_LEG_MAX_DURATION_S = 3.0
 DEFAULT_GRID_HZ = tuple(float(f) for f in np.arange(5.0, 40.5, 1.0))
 #: The static tests by target id (the name a failed test is reported under).
-STATIC_TESTS = {"P1": "seated 90 deg", "C1": "seated ankle reaction",
-                "P2": "passive flexion 0-120 deg", "P3": "contact point on the tibia, 0-90 deg",
-                "P4a": "Lachman 25 deg, 134 N", "P4b": "posterior drawer 90 deg, 134 N"}  # fmt: skip
+STATIC_TESTS = {
+    "P1": "seated 90 deg", "C1": "seated ankle reaction",
+    "P2": "passive flexion 0-120 deg", "P3": "contact point on the tibia, 0-90 deg",
+    "P4a": "Lachman 25 deg, 134 N", "P4b": "posterior drawer 90 deg, 134 N",
+}  # fmt: skip
 CONDITIONS = {"intact": {}, "ACL 10%": {"ACL": 0.10}, "ACL 5%": {"ACL": 0.05}}
 
 
