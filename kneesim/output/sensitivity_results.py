@@ -42,6 +42,7 @@ from kneesim.errors import KneesimUserError
 from kneesim.output.hdf5 import (
     FORMAT_VERSION,
     atomic_h5,
+    has_format,
     string_array,
     write_dims,
     write_scale,
@@ -328,3 +329,35 @@ def finished_records(path: Path) -> dict[str, SampleRecord]:
             data.task_hash[s, j], "ok", "", data.relative_amplitude[s, j].copy(),
             data.phase_rad[s, j].copy(), np.isfinite(data.relative_amplitude[s, j]))
     return out
+
+
+DIAGNOSIS_FORMAT = "kneesim-diagnosis"
+
+
+def write_diagnosis(path: Path, conditions, diagnosis, frequency_hz, amplitude, sigma,
+                    training: str) -> None:  # fmt: skip
+    """One diagnosis: the measurement, the posterior per condition and per class, the
+    strength estimate and the statement (format ``kneesim-diagnosis``)."""
+    path = Path(path)
+    if path.exists() and not has_format(path, DIAGNOSIS_FORMAT):
+        raise KneesimUserError("exists and is not a kneesim diagnosis file; choose another -o",
+                               source=str(path))  # fmt: skip
+    with atomic_h5(path) as f:
+        f.attrs.update(format=DIAGNOSIS_FORMAT, format_version=FORMAT_VERSION,
+                       training_file=training, best_class=diagnosis.best_class,
+                       decisive=bool(diagnosis.decisive), statement=diagnosis.statement(),
+                       bayes_factor=float(diagnosis.bayes_factor))  # fmt: skip
+        if diagnosis.strength is not None:
+            f.attrs["strength"] = diagnosis.strength
+            f.attrs["strength_interval"] = np.asarray(diagnosis.strength_interval)
+        freq = write_scale(f, "frequency", np.asarray(frequency_hz, float), "Hz", "measured")
+        write_dims(f, "relative_amplitude", np.asarray(amplitude, float), "1", (freq,),
+                   "measured relative amplitude")  # fmt: skip
+        write_dims(f, "sigma", np.asarray(sigma, float), "1", (freq,), "measurement sd")
+        cond = write_scale(f, "condition", string_array(conditions), "1", "simulated condition")
+        write_dims(f, "posterior", diagnosis.posterior, "1", (cond,), "posterior probability")
+        write_dims(f, "log_evidence", diagnosis.log_evidence, "1", (cond,),
+                   "log marginal likelihood ln p(y | condition)")  # fmt: skip
+        cls = write_scale(f, "class", string_array(diagnosis.classes), "1", "ranked classes")
+        write_dims(f, "class_posterior", diagnosis.class_posterior, "1", (cls,),
+                   "posterior probability of each class")  # fmt: skip

@@ -51,8 +51,8 @@ from kneesim.model.integrate import SolverOptions
 from kneesim.model.knee import KneeModel, build_knee_model, resolve_strengths
 from kneesim.output.provenance import provenance
 from kneesim.output.sensitivity_results import (
-    SensitivityLayout,
     SampleRecord,
+    SensitivityLayout,
     create_sensitivity_file,
     finished_records,
     is_sensitivity_file,
