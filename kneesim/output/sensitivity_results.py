@@ -105,6 +105,7 @@ class SensitivityData:
     phase_rad: np.ndarray
     task_hash: np.ndarray
     analysis: dict = field(default_factory=dict)
+    steady: np.ndarray | None = None  # (sample, condition, frequency) bool
 
     def complete_samples(self) -> np.ndarray:
         """Indices of samples whose every condition finished with finite amplitudes."""
@@ -314,6 +315,7 @@ def read_sensitivity(path: Path) -> SensitivityData:
                 parameter_draw=f["parameter_draw"][()], status=f["status"][()],
                 relative_amplitude=f["relative_amplitude"][()], phase_rad=f["phase"][()],
                 task_hash=_strings(f["task_hash"]), analysis=analysis,
+                steady=f["steady_state_reached"][()].astype(bool),
             )  # fmt: skip
     except (KeyError, ValueError, TypeError, OSError) as exc:
         raise KneesimUserError(f"damaged sensitivity file ({type(exc).__name__}); rerun kneesim "
@@ -327,7 +329,7 @@ def finished_records(path: Path) -> dict[str, SampleRecord]:
     for s, j in zip(*np.nonzero(data.status == STATUS_OK_CODE), strict=True):
         out[data.task_hash[s, j]] = SampleRecord(
             data.task_hash[s, j], "ok", "", data.relative_amplitude[s, j].copy(),
-            data.phase_rad[s, j].copy(), np.isfinite(data.relative_amplitude[s, j]))
+            data.phase_rad[s, j].copy(), data.steady[s, j].copy())
     return out
 
 
