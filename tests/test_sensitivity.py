@@ -205,7 +205,7 @@ def test_sensitivity_diagnose_and_validation_end_to_end(tmp_path):
     again = _kneesim("sensitivity", "--scenario", str(TINY), "-n", "4", "-o", str(out),
                      "--resume", cwd=tmp_path)
     assert again.returncode == 0, again.stderr
-    assert "12 reused" in again.stderr
+    assert "8 reused" in again.stderr
     with xr.open_dataset(out, engine="h5netcdf") as ds2:
         assert np.array_equal(ds2["relative_amplitude"].values, amp)
     v = _kneesim("validate-diagnosis", "--scenario", str(TINY), "--results", str(out),
@@ -213,7 +213,7 @@ def test_sensitivity_diagnose_and_validation_end_to_end(tmp_path):
     assert v.returncode == 0, v.stderr
     assert "accuracy" in v.stdout
     with xr.open_dataset(val, engine="h5netcdf") as held:
-        assert int(held["confusion"].sum()) == 2 * 3  # held-out knees x conditions
+        assert int(held["confusion"].sum()) == 2 * 2  # held-out knees x conditions
         acl5 = held["relative_amplitude"].sel(condition="ACL 5%").values[0]
         freq = held["frequency"].values
     csv = tmp_path / "measured.csv"
