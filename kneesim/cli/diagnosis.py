@@ -120,15 +120,16 @@ def print_analysis(path: Path) -> None:
             cells.append(text)
         table.add_row(name, *cells)
     console.print(table)
-    idx = Table(title=f"Sobol' indices (first / total), {data.conditions[0]}; surrogate LOO R2")
-    idx.add_column("output")
-    for p in data.parameters:
-        idx.add_column(p, overflow="fold")
-    idx.add_column("R2")
-    for o, name in enumerate(a["outputs"]):
-        idx.add_row(name, *[f"{a['first_order'][o, i, 0]:.2f}/{a['total_order'][o, i, 0]:.2f}"
-                            for i in range(len(data.parameters))],
-                    f"{a['surrogate_loo_r2'][o, 0]:.2f}")  # fmt: skip
+    idx = Table(title=f"Sobol' indices first/total, {data.conditions[0]}; last row: "
+                "surrogate leave-one-out R2")  # fmt: skip
+    idx.add_column("parameter")
+    for name in a["outputs"]:
+        idx.add_column(name.removeprefix("amplitude_"), overflow="fold")
+    for i, p in enumerate(data.parameters):
+        idx.add_row(p, *[f"{a['first_order'][o, i, 0]:.2f}/{a['total_order'][o, i, 0]:.2f}"
+                         for o in range(len(a["outputs"]))])  # fmt: skip
+    idx.add_row("LOO R2", *[f"{a['surrogate_loo_r2'][o, 0]:.2f}"
+                            for o in range(len(a["outputs"]))])  # fmt: skip
     console.print(idx)
     steps = ", ".join(f"{n}: {c:.3f}" for n, c in zip(a["subset"], a["max_index_change"],
                                                        strict=True))  # fmt: skip
