@@ -242,3 +242,11 @@ def test_sensitivity_command_bad_input_is_one_line(tmp_path):
 
 def test_data_files_are_packaged():
     assert data_path("lenhart2015_uncertainty.yaml").is_file()
+
+
+def test_shipped_study_resolves():
+    """The shipped study validates and plans (24 knees x 5 conditions); nothing runs."""
+    path = ROOT / "scenarios" / "diagnosis" / "sensitivity.yaml"
+    plan = plan_study(load_study(path), str(path))
+    assert len(plan.tasks) == 24 * 5 and not plan.failed_draws
+    assert plan.layout.conditions[0] == "intact"
