@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -185,29 +186,45 @@ def _kneesim(*args, cwd):
                           timeout=900)  # fmt: skip
 
 
+def _finished_tasks(path: Path) -> int:
+    import h5py
+
+    try:
+        with h5py.File(path, "r") as f:
+            return int((f["status"][()] == 1).sum())
+    except (OSError, KeyError):
+        return 0
+
+
 @pytest.mark.slow
 def test_sensitivity_diagnose_and_validation_end_to_end(tmp_path):
-    """The tiny study through the real commands; resume reuses every finished task; the
-    file reads with xarray; a held-out ACL 5 % response is diagnosed as an ACL deficiency."""
+    """The tiny study through the real commands, killed mid-way and resumed (the finished
+    tasks are reused); the file reads with xarray; the validation counts every held-out
+    case; a held-out ACL 5 % response is diagnosed as an ACL deficiency."""
     xr = pytest.importorskip("xarray")
     out, val = tmp_path / "s.h5", tmp_path / "v.h5"
-    r = _kneesim("sensitivity", "--scenario", str(TINY), "-n", "4", "-o", str(out),
-                 "--plot", str(tmp_path / "bands.png"), cwd=tmp_path)
+    args = ["sensitivity", "--scenario", str(TINY), "-n", "4", "-o", str(out)]
+    first = subprocess.Popen([KNEESIM, *args], cwd=tmp_path, stdout=subprocess.DEVNULL,
+                             stderr=subprocess.DEVNULL)  # fmt: skip
+    try:
+        for _ in range(3000):  # at most 300 s
+            if _finished_tasks(out) >= 2 or first.poll() is not None:
+                break
+            time.sleep(0.1)
+    finally:
+        first.kill()
+        first.wait()
+    kept = _finished_tasks(out)
+    assert kept >= 2
+    r = _kneesim(*args, "--resume", "--plot", str(tmp_path / "bands.png"), cwd=tmp_path)
     assert r.returncode == 0, r.stderr
+    assert f"{kept} reused" in r.stderr
     assert (tmp_path / "bands.png").stat().st_size > 0
-    ds = xr.open_dataset(out, engine="h5netcdf")
-    assert ds["relative_amplitude"].dims == ("sample", "condition", "frequency")
-    assert ds.sizes["sample"] == 4 and ds.attrs["status"] == "ok"
-    assert np.isfinite(ds["relative_amplitude"].values).all()
-    assert ds["band"].dims == ("percentile", "condition", "frequency")
-    amp = ds["relative_amplitude"].values.copy()
-    ds.close()
-    again = _kneesim("sensitivity", "--scenario", str(TINY), "-n", "4", "-o", str(out),
-                     "--resume", cwd=tmp_path)
-    assert again.returncode == 0, again.stderr
-    assert "8 reused" in again.stderr
-    with xr.open_dataset(out, engine="h5netcdf") as ds2:
-        assert np.array_equal(ds2["relative_amplitude"].values, amp)
+    with xr.open_dataset(out, engine="h5netcdf") as ds:
+        assert ds["relative_amplitude"].dims == ("sample", "condition", "frequency")
+        assert ds.sizes["sample"] == 4 and ds.attrs["status"] == "ok"
+        assert np.isfinite(ds["relative_amplitude"].values).all()
+        assert ds["band"].dims == ("percentile", "condition", "frequency")
     v = _kneesim("validate-diagnosis", "--scenario", str(TINY), "--results", str(out),
                  "-o", str(val), cwd=tmp_path)
     assert v.returncode == 0, v.stderr
