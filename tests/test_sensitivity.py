@@ -267,3 +267,25 @@ def test_shipped_study_resolves():
     plan = plan_study(load_study(path), str(path))
     assert len(plan.tasks) == 24 * 5 and not plan.failed_draws
     assert plan.layout.conditions[0] == "intact"
+
+
+@pytest.mark.slow
+def test_dask_executor_gives_the_serial_results(tmp_path):
+    """The study on a local Dask cluster; two of its tasks rerun here agree bit for bit."""
+    pytest.importorskip("distributed")
+    from kneesim.output.sensitivity_results import read_sensitivity
+    from kneesim.study.running import ExecutionSettings
+    from kneesim.study.sensitivity import run_sample_task, run_study, with_options
+
+    study = with_options(load_study(TINY), str(TINY), samples=4)
+    out = tmp_path / "dask.h5"
+    summary = run_study(study, str(TINY), out,
+                        execution=ExecutionSettings(executor="dask", workers=2))
+    assert summary.n_failed == 0 and "Dask" in summary.executor
+    data = read_sensitivity(out)
+    plan = plan_study(study, str(TINY))
+    n_c = len(plan.layout.conditions)
+    for task in (plan.tasks[0], plan.tasks[-1]):
+        serial = run_sample_task(task)
+        s, j = divmod(task.index, n_c)
+        assert np.array_equal(serial.relative_amplitude, data.relative_amplitude[s, j])
