@@ -30,7 +30,7 @@ import json
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
 import numpy as np
 import yaml
@@ -91,7 +91,7 @@ class ValidationSpec(_Strict):
 
     samples: int = Field(8, ge=1, le=4096, description="held-out knees")
     seed: int = Field(1, ge=0, description="seed of their draw (differs from the training's)")
-    noise: list[float] = Field([0.02, 0.05], min_length=1,
+    noise: list[Annotated[float, Field(gt=0, lt=1)]] = Field([0.02, 0.05], min_length=1,
                                description="relative measurement noise levels [-]")
     output: str = Field("results/sensitivity_validation.h5", description="HDF5 file")
 
@@ -105,7 +105,8 @@ class SensitivitySpec(_Strict):
     uncertainty: str | None = Field(None, description="uncertainty file (relative to the "
                                     "scenario); default: the parameter set's shipped file")
     parameters: list[str] | None = Field(None, description="uncertain parameters to vary")
-    percentiles: list[float] = Field(list(DEFAULT_PERCENTILES), min_length=1,
+    percentiles: list[Annotated[float, Field(ge=0, le=100)]] = Field(
+        list(DEFAULT_PERCENTILES), min_length=1,
                                      description="percentiles of the bands [%]")
     validation: ValidationSpec = Field(default_factory=ValidationSpec)
 
