@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schema/kneesim-scenario.schema.json
 # Ligament drawer test of Granados (2015), section 4.6.4, on the default knee.
 # Standing (full extension), femur fixed; the tibia is displaced posteriorly and anteriorly
 # relative to the femur, 0-2 cm each way, quasi-statically (elastic fibres, Eqs. 35-37).

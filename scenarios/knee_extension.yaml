@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schema/kneesim-scenario.schema.json
 # Knee extension from the seated position, Granados (2015) chapter VI, on the default knee.
 # Femur fixed horizontally; tibia and patella free in the plane. Starting pose: the seated
 # equilibrium at 90 deg (hip and ankle pinned, thesis 6.4) with the patella solved under the

@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schema/kneesim-scenario.schema.json
 # Lachman test (KT-1000 arthrometer) on the default knee: knee held at 25 degrees, a force
 # on the tibia along its anterior axis at the level of the tibial tuberosity, ramped to
 # 134 N. A side-to-side difference of 3 mm or more at 134 N indicates an ACL rupture

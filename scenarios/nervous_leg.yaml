@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schema/kneesim-scenario.schema.json
 # The "nervous leg" test of Granados (2015), chapter V, on the default knee.
 # Seated, knee at 90 degrees; the ankle is driven vertically with the Table 6 amplitudes
 # (A = 0.625 m Hz^2 / f^2); the output is the femur's relative amplitude per frequency.

@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schema/kneesim-scenario.schema.json
 # Passive flexion of the default knee: femur fixed, the knee flexed quasi-statically from
 # full extension to 120 degrees, the tibia's two translations relaxed to equilibrium under
 # its ligaments, the tibio-femoral contact and a small compressive load along the tibia

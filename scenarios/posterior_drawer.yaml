@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schema/kneesim-scenario.schema.json
 # Posterior drawer test on the default knee: knee held at 90 degrees, 134 N pushing the
 # tibia posteriorly along its anterior-posterior axis at the level of the tibial
 # tuberosity. Clinical grades: I 0-5 mm, II 5-10 mm, III > 10 mm of posterior translation

@@ -11,8 +11,8 @@ from typing import Annotated
 import typer
 import yaml
 
-from kneesim.cli.app import EXIT_FAILED, app, console, err_console, fail_usage, red
-from kneesim.errors import KneesimUserError
+from kneesim.cli.app import EXIT_FAILED, EXIT_USAGE, app, console, err_console, fail_usage, red
+from kneesim.errors import KneesimUserError, one_line
 
 
 class ConsoleReporter:
@@ -64,14 +64,50 @@ class ConsoleReporter:
             self._progress.stop()
 
 
-@app.command()
+SetOption = Annotated[list[str] | None, typer.Option(
+    "--set", help="KEY=VALUE, repeatable: a dotted scenario key (knee.flexion_deg=80) or a "
+    "parameter of the knee (contact.tibiofemoral.stiffness_n_per_m2=8e7), validated like "
+    "the file")]
+
+
+def _settings(scenario: Path, texts: list[str] | None):
+    """The context in which reading ``scenario`` applies the ``--set`` values."""
+    from kneesim.config.settings import command_line_settings, parse_settings
+    from kneesim.study.schema import SweepScenario
+
+    return command_line_settings(scenario, parse_settings(texts), SweepScenario.model_fields)
+
+
+@app.command(epilog="""Examples:
+
+  kneesim run scenarios/nervous_leg.yaml -o results/nervous_leg.h5
+
+  kneesim run scenarios/nervous_leg.yaml --set excitation.frequencies_hz=[20] --set deficiencies.ACL=0.05
+
+  kneesim run scenarios/drawer.yaml --set contact.tibiofemoral.stiffness_n_per_m2=8e7 --force
+""")
 def run(
     scenario: Annotated[Path, typer.Argument(help="scenario YAML file")],
-    output: Annotated[Path | None, typer.Option("-o", "--output", help="HDF5 output")] = None,
+    output: Annotated[Path | None, typer.Option(
+        "-o", "--output", help="HDF5 output (default: the scenario's output.path)")] = None,
+    setting: SetOption = None,
     force: Annotated[bool, typer.Option(
-        "--force", help="replace an existing kneesim result of another kind")] = False,
+        "--force", help="replace an existing output file (and run above the work limit)")
+    ] = False,
 ) -> None:  # fmt: skip
-    """Run a scenario (a single run or a sweep) and write an HDF5 result."""
+    """Run a scenario (a single run or a sweep) and write an HDF5 result.
+
+    An existing output file is never replaced without --force.
+    """
+    try:
+        context = _settings(scenario, setting)
+    except KneesimUserError as exc:
+        fail_usage(exc)
+    with context:
+        _run(scenario, output, force)
+
+
+def _run(scenario: Path, output: Path | None, force: bool) -> None:
     from kneesim.cli.study import exit_if_sweep
     from kneesim.output.hdf5 import output_lock
     from kneesim.runner import run_scenario
@@ -103,17 +139,72 @@ def run(
         raise typer.Exit(EXIT_FAILED)
 
 
-@app.command()
-def validate(scenario: Annotated[Path, typer.Argument(help="scenario YAML file")]) -> None:
-    """Check a scenario (schema, ranges, parameter file) without running it."""
+@app.command(epilog="""Examples:
+
+  kneesim validate scenarios/drawer.yaml
+
+  kneesim validate scenarios/thesis/full_grid.yaml --set knee.flexion_deg=80
+""")
+def validate(
+    scenario: Annotated[Path, typer.Argument(help="scenario YAML file")],
+    setting: SetOption = None,
+) -> None:  # fmt: skip
+    """Check a scenario (schema, ranges, parameter file) without running it.
+
+    Every schema error of the file is listed, each with its line; exit code 2 if any.
+    """
+    from kneesim.study.schema import is_sweep_file
+
+    try:
+        context = _settings(scenario, setting)
+    except KneesimUserError as exc:
+        fail_usage(exc)
+    with context:
+        _report_schema_errors(scenario)
+        if is_sweep_file(scenario):
+            _validate_sweep(scenario)
+            return
+        _validate_run(scenario)
+
+
+def _report_schema_errors(scenario: Path) -> None:
+    """Every schema error of the file, one line each with its line number; exit 2 if any."""
+    from pydantic import ValidationError
+
+    from kneesim.config.yaml_io import (
+        all_validation_errors,
+        load_yaml_mapping,
+        misplaced_block_errors,
+        scenario_key_lines,
+    )
+    from kneesim.exercises.registry import Scenario
+    from kneesim.study.schema import SweepScenario, is_sweep_mapping
+
+    try:
+        raw = load_yaml_mapping(scenario, "scenario")
+    except KneesimUserError as exc:
+        fail_usage(exc)
+    model = SweepScenario if is_sweep_mapping(raw) else Scenario
+    lines = scenario_key_lines(scenario)
+    errors = misplaced_block_errors(model, raw, str(scenario), lines)
+    misplaced = {k for k, _ in model.misplaced_blocks(raw)}
+    try:  # the blocks of other exercises are reported above; the rest is checked here
+        model.model_validate({k: v for k, v in raw.items() if k not in misplaced})
+    except ValidationError as exc:
+        errors += all_validation_errors(exc, str(scenario), lines)
+    if errors:
+        for error in errors:
+            err_console.print(red("error:", " " + one_line(error)), highlight=False)
+        err_console.print(f"{scenario}: {len(errors)} error{'s' if len(errors) > 1 else ''}",
+                          highlight=False)  # fmt: skip
+        raise typer.Exit(EXIT_USAGE) from None
+
+
+def _validate_run(scenario: Path) -> None:
     from kneesim.config.limits import check_work, estimate_work
     from kneesim.exercises.base import build_knee
     from kneesim.exercises.registry import get_exercise, load_scenario
-    from kneesim.study.schema import is_sweep_file
 
-    if is_sweep_file(scenario):
-        _validate_sweep(scenario)
-        return
     try:
         sc, _ = load_scenario(scenario)
         exercise = get_exercise(sc.exercise, str(scenario))
@@ -142,15 +233,23 @@ def _validate_sweep(scenario: Path) -> None:
                   highlight=False)  # fmt: skip
 
 
-@app.command()
+@app.command(epilog="""Examples:
+
+  kneesim schema > kneesim-scenario.schema.json
+
+  kneesim schema --sweep
+""")
 def schema(
     sweep: Annotated[bool, typer.Option("--sweep", help="the schema of sweep files")] = False,
 ) -> None:
-    """Print the JSON Schema of scenario files (run scenarios, or sweeps with --sweep)."""
-    from kneesim.exercises.registry import Scenario
-    from kneesim.study.schema import SweepScenario
+    """Print the JSON Schema of scenario files (run scenarios, or sweeps with --sweep).
 
-    print(json.dumps((SweepScenario if sweep else Scenario).model_json_schema(), indent=2))
+    The same schemas ship in the repository's schema/ folder for editors; a
+    "# yaml-language-server: $schema=..." first line in a scenario points an editor at one.
+    """
+    from kneesim.study.schema import json_schema_text
+
+    sys.stdout.write(json_schema_text(sweep=sweep))
 
 
 @app.command()

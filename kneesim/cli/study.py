@@ -15,6 +15,7 @@ from typing import Annotated
 
 import typer
 from rich.table import Table
+from typer.core import TyperCommand
 
 from kneesim.cli.app import EXIT_FAILED, app, console, err_console, fail_usage, red
 from kneesim.errors import KneesimUserError
@@ -207,15 +208,87 @@ def exit_if_sweep(scenario: Path, output: Path | None = None, force: bool = Fals
     _run_sweep_cli(sweep, str(scenario), output, ExecutionSettings(), resume=False, force=force)
 
 
-def _grid_scenario(scenario: Path | None, ligament, strength, frequencies, model,
-                   no_reference: bool, save_histories: bool | None, output: Path | None):
-    """Sweep scenario from ``--scenario`` (or defaults) and the grid options."""
+#: The spellings of the ligament and strength options (their order pairs them).
+_LIGAMENT_FLAGS, _STRENGTH_FLAGS = ("-l", "--ligament"), ("-s", "--strength")
+
+
+def _option_value(args: list[str], i: int, flags: tuple[str, ...]) -> tuple[str | None, int]:
+    """The value of option ``flags`` at ``args[i]`` and the index after it (None: not it)."""
+    token = args[i]
+    short, long_ = flags
+    if token == short or token == long_:
+        return (args[i + 1], i + 2) if i + 1 < len(args) else (None, i + 1)
+    if token.startswith(long_ + "="):
+        return token[len(long_) + 1:], i + 1
+    if token.startswith(short) and not token.startswith("--") and len(token) > 2:
+        return token[2:], i + 1
+    return None, i + 1
+
+
+def ligament_strength_pairs(args: list[str]) -> list[tuple[str, list[str]]]:
+    """``-l ACL -s 0.1,0.05 -l PCL -s 0.5 -s 0`` as ``[(ACL, [0.1,0.05]), (PCL, [0.5, 0])]``:
+    each ``-l`` takes the ``-s`` values that follow it, up to the next ``-l``."""
+    pairs: list[tuple[str, list[str]]] = []
+    i = 0
+    while i < len(args) and args[i] != "--":
+        ligament, j = _option_value(args, i, _LIGAMENT_FLAGS)
+        if ligament is not None:
+            pairs.append((ligament, []))
+            i = j
+            continue
+        strength, j = _option_value(args, i, _STRENGTH_FLAGS)
+        if strength is not None:
+            if not pairs:
+                raise KneesimUserError(f"-s {strength} comes before any -l; write -l LIGAMENT "
+                                       "first, then its strengths", key="--strength")  # fmt: skip
+            pairs[-1][1].append(strength)
+        i = j
+    return pairs
+
+
+class PairedOptionsCommand(TyperCommand):
+    """A command that keeps the order of its ``-l``/``-s`` options (Click does not)."""
+
+    def parse_args(self, ctx, args: list[str]) -> list[str]:
+        ctx.meta["kneesim.argv"] = list(args)
+        return super().parse_args(ctx, args)
+
+
+def _pairs_from_command_line() -> list[tuple[str, list[str]]]:
+    import click
+
+    ctx = click.get_current_context(silent=True)
+    return ligament_strength_pairs(ctx.meta.get("kneesim.argv", []) if ctx else [])
+
+
+def _grid_scenario(scenario: Path | None, ligaments, strengths, frequencies, model,
+                   no_reference: bool, save_histories: bool | None, output: Path | None,
+                   conditions: list[str] | None = None, settings: list[str] | None = None):
+    """Sweep scenario from ``--scenario`` (or defaults) and the grid options.
+
+    ``-l``/``-s`` are paired in their command-line order; ``ligaments`` and ``strengths``
+    (as parsed) only check that pairing saw every ``-l``.
+    """
+    from kneesim.config.settings import parse_settings
     from kneesim.study.grid import parse_frequencies
-    from kneesim.study.schema import SweepScenario, load_sweep_scenario, with_overrides
+    from kneesim.study.schema import (
+        SweepScenario,
+        load_sweep_scenario,
+        parse_condition,
+        with_overrides,
+    )
 
     if model is not None and model not in MODEL_CHOICES:
         raise KneesimUserError(f"unknown model {model!r}; use elastic, viscoelastic or both",
                                key="--model")  # fmt: skip
+    pairs = _pairs_from_command_line()
+    if strengths and not ligaments:
+        raise KneesimUserError("give each --strength after its --ligament, e.g. --ligament "
+                               "ACL --strength 0.05", key="--strength")  # fmt: skip
+    if len(pairs) != len(ligaments or []):  # called without the command line's order
+        pairs = [(lig, list(strengths or [])) for lig in ligaments or []]
+    combined = [parse_condition(c) for c in conditions or []]
+    parsed_settings = parse_settings(settings)
     if scenario is not None:
         base, _ = load_sweep_scenario(scenario)
         source = str(scenario)
@@ -225,33 +298,75 @@ def _grid_scenario(scenario: Path | None, ligament, strength, frequencies, model
         raise KneesimUserError(f"--frequencies applies to the nervous-leg test, not to "
                                f"{base.exercise}; leave it out", key="--frequencies")  # fmt: skip
     return with_overrides(
-        base, source, ligaments=ligament or None, strengths=strength or None,
+        base, source, pairs=pairs, conditions=combined,
         frequencies_hz=parse_frequencies(frequencies) if frequencies else None,
         models=model, reference=False if no_reference else None,
         save_histories=save_histories, output=str(output) if output is not None else None,
+        settings=parsed_settings,
     ), source  # fmt: skip
 
 
+def print_resolved_grid(scenario, source: str) -> None:
+    """The conditions, models and cases a sweep will run, before it starts."""
+    from kneesim.study.grid import resolved_conditions
+    from kneesim.study.sweep import sweep_shape
+
+    shape, n_cases = sweep_shape(scenario, source)
+    labels = [c.label for c in resolved_conditions(scenario, source)]
+    err_console.print(f"grid: {shape} = {n_cases} cases", highlight=False)
+    err_console.print("  conditions: " + "; ".join(labels), highlight=False)
+    err_console.print("  models: " + ", ".join(scenario.sweep.models), highlight=False)
+    overrides = dict(scenario.parameters.overrides)
+    if overrides:
+        err_console.print("  parameter overrides: " + ", ".join(
+            f"{k}={v}" for k, v in overrides.items()), highlight=False)  # fmt: skip
+
+
 LigamentOpt = Annotated[list[str] | None, typer.Option(
-    "--ligament", "-l", help="ligament (ACL, PCL, MCL, LCL, PSCAP) or fibre; repeatable")]
+    "--ligament", "-l", help="ligament (ACL, PCL, MCL, LCL, PSCAP) or fibre; repeatable. "
+    "Each -l takes the -s values that follow it: -l ACL -s 0.1,0.05 -l PCL -s 0 is ACL 10 %, "
+    "ACL 5 %, PCL torn (one ligament per condition; combine with --condition)")]
 StrengthOpt = Annotated[list[str] | None, typer.Option(
-    "--strength", "-s", help="strength fraction: 0.05, 5% or a comma list; repeatable")]
+    "--strength", "-s", help="strength fraction of the -l before it: 0.05, 5% or a comma "
+    "list; repeatable")]
+ConditionOpt = Annotated[list[str] | None, typer.Option(
+    "--condition", "-c", help="one condition of combined deficiencies, e.g. "
+    "\"ACL=0.05,MCL=0\" (ACL at 5 % and MCL torn); repeatable")]
+SetOpt = Annotated[list[str] | None, typer.Option(
+    "--set", help="KEY=VALUE, repeatable: a dotted scenario key (knee.flexion_deg=80) or a "
+    "parameter of the knee (contact.tibiofemoral.stiffness_n_per_m2=8e7), validated like "
+    "the file")]
 FrequenciesOpt = Annotated[str | None, typer.Option(
-    "--frequencies", "-f", help="Hz: comma list 5,10,20 or range 5:40:2.5 (default Table 6)")]
+    "--frequencies", "-f", help="Hz: comma list 5,10,20 or range 5:40:2.5 (default: the "
+    "scenario's, else thesis Table 6)")]
 ModelOpt = Annotated[str | None, typer.Option(
-    "--model", "-m", help="elastic | viscoelastic | both (default both)")]
+    "--model", "-m", help="elastic | viscoelastic | both (default: both)")]
 ScenarioOpt = Annotated[Path | None, typer.Option(
     "--scenario", help="base scenario (run or sweep YAML) for every other setting")]
 NoReferenceOpt = Annotated[bool, typer.Option(
     "--no-reference", help="do not add the intact knee")]
 
+SWEEP_EPILOG = """Examples:
 
-@app.command()
+  kneesim sweep -l ACL -s 0.1,0.05 -l PCL -s 0.5,0 -f 5:40:5 -o results/acl_pcl.h5
+
+  kneesim sweep -c "ACL=0.05,MCL=0" -m viscoelastic -f 20,30
+
+  kneesim sweep --scenario scenarios/thesis/fig30_acl10_acl5_vs_intact.yaml --resume
+
+  kneesim sweep -l ACL -s 0 --set contact.tibiofemoral.stiffness_n_per_m2=8e7 -f 20
+"""
+
+
+@app.command(cls=PairedOptionsCommand, epilog=SWEEP_EPILOG)
 def sweep(
     ligament: LigamentOpt = None, strength: StrengthOpt = None,
-    frequencies: FrequenciesOpt = None, model: ModelOpt = None,
-    scenario: ScenarioOpt = None, no_reference: NoReferenceOpt = False,
-    output: Annotated[Path | None, typer.Option("-o", "--output", help="HDF5 output")] = None,
+    condition: ConditionOpt = None, frequencies: FrequenciesOpt = None,
+    model: ModelOpt = None, scenario: ScenarioOpt = None,
+    no_reference: NoReferenceOpt = False, setting: SetOpt = None,
+    output: Annotated[Path | None, typer.Option(
+        "-o", "--output", help="HDF5 output (default: the scenario's output.path, else "
+        "results/sweep.h5); an existing file needs --resume or --force")] = None,
     workers: Annotated[int | None, typer.Option(
         "--workers", "-j", min=1, help="worker processes (default: all cores; 1: serial)")] = None,
     executor: Annotated[str | None, typer.Option(
@@ -263,26 +378,41 @@ def sweep(
     save_histories: Annotated[bool, typer.Option(
         "--save-histories", help="store full time histories of every case")] = False,
     force: Annotated[bool, typer.Option(
-        "--force", help="replace an existing kneesim result of another kind")] = False,
+        "--force", help="replace an existing output file (and run above the work limit)")
+    ] = False,
 ) -> None:  # fmt: skip
     """Ligament-deficiency x ligament-model sweep: of the nervous-leg test over frequencies,
-    or of the knee extension, passive flexion or a laxity test with --scenario."""
+    or of the knee extension, passive flexion or a laxity test with --scenario.
+
+    The grid is the intact knee (unless --no-reference), one condition per -l/-s strength
+    and one per --condition, each under every ligament model; it is printed before the
+    sweep starts.
+    """
     from kneesim.study.sweep import ExecutionSettings
 
     try:
         histories = True if save_histories else None
         sc, source = _grid_scenario(scenario, ligament, strength, frequencies, model,
-                                    no_reference, histories, output)  # fmt: skip
+                                    no_reference, histories, output, condition,
+                                    setting)  # fmt: skip
+        print_resolved_grid(sc, source)
     except KneesimUserError as exc:
         fail_usage(exc)
     execution = ExecutionSettings(executor=executor, workers=workers, scheduler=scheduler)
     _run_sweep_cli(sc, source, output, execution, resume, force)
 
 
-@app.command()
+@app.command(cls=PairedOptionsCommand, epilog="""Examples:
+
+  kneesim modes
+
+  kneesim modes -l ACL -s 0.5,0 -m viscoelastic --linearisation flat
+""")
 def modes(
-    ligament: LigamentOpt = None, strength: StrengthOpt = None, model: ModelOpt = None,
+    ligament: LigamentOpt = None, strength: StrengthOpt = None,
+    condition: ConditionOpt = None, model: ModelOpt = None,
     scenario: ScenarioOpt = None, no_reference: NoReferenceOpt = False,
+    setting: SetOpt = None,
     linearisation: Annotated[str | None, typer.Option(
         "--linearisation", help="viscoelastic: describing | flat | loading "
         "(see kneesim.analysis.modes)")] = None,
@@ -295,7 +425,7 @@ def modes(
 
     try:
         sc, source = _grid_scenario(scenario, ligament, strength, None, model, no_reference,
-                                    None, None)  # fmt: skip
+                                    None, None, condition, setting)  # fmt: skip
         lin = linearisation or sc.sweep.analysis.linearisation
         if lin not in LINEARISATIONS:
             known = ", ".join(LINEARISATIONS)

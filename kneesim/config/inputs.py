@@ -12,6 +12,7 @@ contents of the file. The limits are stated here and in ``docs/reliability.md``:
 * a YAML document nests at most :data:`MAX_YAML_DEPTH` levels and expands to at most
   :data:`MAX_YAML_NODES` nodes with its aliases resolved; the expansion is counted on the
   event stream, before anything is built, so an alias "bomb" costs a few milliseconds;
+* a key written twice in one mapping is an error, with the lines of both;
 * a CSV table has at most :data:`MAX_TABLE_ROWS` data rows.
 """
 
@@ -135,15 +136,24 @@ def _yaml_error(exc: yaml.YAMLError, source: str) -> KneesimUserError:
                             source=source)  # fmt: skip
 
 
+def _scalar_key(event) -> str:
+    """How a scalar mapping key compares with the others (its text; YAML types aside)."""
+    return event.value
+
+
 def check_yaml_structure(text: str, source: str) -> None:
-    """Refuse deep nesting and large alias expansion, reading only the event stream.
+    """Refuse deep nesting, large alias expansion and duplicate keys, reading only events.
 
     Each anchor's expanded size is recorded when its node ends; an alias adds that size,
     so the expanded document size is known in one pass over the events, without building
-    anything. An alias to a node that has not ended (a recursive structure) is refused.
+    anything. An alias to a node that has not ended (a recursive structure) is refused. A
+    key written twice in one mapping is an error (a YAML parser would silently keep the
+    last one), reported with the line of the second.
     """
     sizes: dict[str, int] = {}
-    open_nodes: list[list] = []  # [anchor, expanded size so far, start line]
+    # open collections: [anchor, expanded size so far, keys seen (mappings) or None,
+    # whether the next child is a key (mappings)]
+    open_nodes: list[list] = []
     expanded = 0
 
     def add(n: int, event) -> None:
@@ -157,6 +167,24 @@ def check_yaml_structure(text: str, source: str) -> None:
                                    f"(aliases at line {line} and before); write the values "
                                    "out or use fewer aliases", source=source)  # fmt: skip
 
+    def child_starts(event) -> None:
+        """A node begins inside the innermost collection: check a mapping key."""
+        if not open_nodes or open_nodes[-1][2] is None:
+            return
+        parent = open_nodes[-1]
+        if parent[3] and isinstance(event, yaml.ScalarEvent) and event.value != "<<":
+            key = _scalar_key(event)
+            if key in parent[2]:
+                raise KneesimUserError(
+                    f"duplicate key {cut_middle(key, MAX_NAMED_PATH_CHARS)!r} at line "
+                    f"{event.start_mark.line + 1} (first at line {parent[2][key]}); keep one",
+                    source=source)  # fmt: skip
+            parent[2][key] = event.start_mark.line + 1
+
+    def child_ends() -> None:
+        if open_nodes and open_nodes[-1][2] is not None:
+            open_nodes[-1][3] = not open_nodes[-1][3]
+
     try:
         for event in yaml.parse(text, Loader=YAML_LOADER):
             if isinstance(event, _COLLECTION_START):
@@ -164,16 +192,21 @@ def check_yaml_structure(text: str, source: str) -> None:
                     raise KneesimUserError(
                         f"the YAML nests deeper than {MAX_YAML_DEPTH} levels at line "
                         f"{event.start_mark.line + 1}; flatten it", source=source)  # fmt: skip
+                child_starts(event)
                 add(1, event)
-                open_nodes.append([event.anchor, 1])
+                is_mapping = isinstance(event, yaml.MappingStartEvent)
+                open_nodes.append([event.anchor, 1, {} if is_mapping else None, True])
             elif isinstance(event, _COLLECTION_END):
-                anchor, size = open_nodes.pop()
+                anchor, size, _, _ = open_nodes.pop()
                 if anchor is not None:
                     sizes[anchor] = size
+                child_ends()
             elif isinstance(event, yaml.ScalarEvent):
+                child_starts(event)
                 add(1, event)
                 if event.anchor is not None:
                     sizes[event.anchor] = 1
+                child_ends()
             elif isinstance(event, yaml.AliasEvent):
                 if event.anchor not in sizes:
                     raise KneesimUserError(
@@ -181,8 +214,36 @@ def check_yaml_structure(text: str, source: str) -> None:
                         "an undefined or enclosing anchor; define the anchor before its use "
                         "and outside it", source=source)  # fmt: skip
                 add(sizes[event.anchor], event)
+                child_ends()
     except yaml.YAMLError as exc:
         raise _yaml_error(exc, source) from None
+
+
+def key_lines(text: str) -> dict[tuple, int]:
+    """1-based line of every mapping key and list item of a YAML document, by its path
+    (``("excitation", "frequencies_hz", 2)``); ``{}`` if the text does not parse.
+
+    Call it only on text that passed :func:`check_yaml_structure`.
+    """
+    try:
+        root = yaml.compose(text, Loader=YAML_LOADER)
+    except yaml.YAMLError:
+        return {}
+    lines: dict[tuple, int] = {}
+    pending = [((), root)]
+    while pending:
+        path, node = pending.pop()
+        if isinstance(node, yaml.MappingNode):
+            for key, value in node.value:
+                if isinstance(key, yaml.ScalarNode):
+                    child = (*path, key.value)
+                    lines[child] = key.start_mark.line + 1
+                    pending.append((child, value))
+        elif isinstance(node, yaml.SequenceNode):
+            for i, item in enumerate(node.value):
+                lines[(*path, i)] = item.start_mark.line + 1
+                pending.append(((*path, i), item))
+    return lines
 
 
 def parse_yaml(text: str, source: str) -> Any:

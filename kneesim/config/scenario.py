@@ -14,8 +14,8 @@ period of every nervous-leg frequency must fit within ``max_duration_s``.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from typing import Annotated, Any, Literal
+from collections.abc import Mapping, Sequence
+from typing import Annotated, Any, ClassVar, Literal
 
 from pydantic import (
     BaseModel,
@@ -23,6 +23,7 @@ from pydantic import (
     ConfigDict,
     Field,
     ValidationError,
+    WithJsonSchema,
     create_model,
     model_validator,
 )
@@ -52,10 +53,26 @@ def _frequency_list(value: Any) -> Any:
     return [value] if isinstance(value, int | float) else value
 
 
-Fraction = Annotated[float, BeforeValidator(_fraction), Field(ge=0.0, le=1.0)]
+#: JSON Schema of a strength fraction: a number in [0, 1], or a string holding one, or a
+#: percentage in [0, 100] ("5%"), as :func:`_fraction` reads them.
+FRACTION_JSON_SCHEMA = {"anyOf": [
+    {"type": "number", "minimum": 0.0, "maximum": 1.0},
+    {"type": "string", "pattern": r"^\s*(0*\.\d+|0+(\.\d*)?|0*1(\.0*)?)\s*$"},
+    {"type": "string", "pattern": r"^\s*(0*\d{1,2}(\.\d*)?|0*100(\.0*)?|\.\d+)\s*%\s*$"},
+], "description": "strength fraction [-]: 0.05 or '5%'; 0 = torn, 1 = intact"}  # fmt: skip
+Fraction = Annotated[float, BeforeValidator(_fraction), Field(ge=0.0, le=1.0),
+                     WithJsonSchema(FRACTION_JSON_SCHEMA)]  # fmt: skip
+#: JSON Schema of the names a ``deficiencies`` mapping may use.
+LIGAMENT_NAMES_JSON_SCHEMA = {"propertyNames": {"enum": [*LIGAMENT_FIBRES, *FIBRE_NAMES]}}
 #: Excitation frequency range [Hz]: below 0.1 Hz a period outlasts any sensible run.
 MIN_FREQUENCY_HZ, MAX_FREQUENCY_HZ = 0.1, 1000.0
 PositiveHz = Annotated[float, Field(ge=MIN_FREQUENCY_HZ, le=MAX_FREQUENCY_HZ)]
+_HZ_JSON_SCHEMA = {"type": "number", "minimum": MIN_FREQUENCY_HZ, "maximum": MAX_FREQUENCY_HZ}
+#: JSON Schema of ``frequencies_hz``: one frequency or a list of them.
+FREQUENCIES_JSON_SCHEMA = {"anyOf": [
+    _HZ_JSON_SCHEMA,
+    {"type": "array", "items": _HZ_JSON_SCHEMA, "minItems": 1, "maxItems": MAX_FREQUENCIES},
+]}  # fmt: skip
 #: Largest integrator step budget per run [-] (the compiled solvers count in int64).
 MAX_SOLVER_STEPS = 100_000_000
 
@@ -65,7 +82,8 @@ class _Strict(BaseModel):
 
 
 class Excitation(_Strict):
-    frequencies_hz: Annotated[list[PositiveHz], BeforeValidator(_frequency_list)] = Field(
+    frequencies_hz: Annotated[list[PositiveHz], BeforeValidator(_frequency_list),
+                              WithJsonSchema(FREQUENCIES_JSON_SCHEMA)] = Field(
         default_factory=lambda: [5.0, 10.0, 15.0, 20.0, 22.5, 25.0, 27.5, 30.0, 32.5, 35.0,
                                  37.5, 40.0],  # fmt: skip
         min_length=1, max_length=MAX_FREQUENCIES,
@@ -172,8 +190,17 @@ class Output(_Strict):
     save_histories: bool = Field(True, description="store full time histories")
 
 
+def misplaced_message(owner: str, exercise: str) -> str:
+    """What is wrong with a block of exercise ``owner`` in a scenario of ``exercise``."""
+    return (f"this block belongs to exercise: {owner}, not to {exercise}; remove it or "
+            "change exercise:")
+
+
 class ScenarioBase(_Strict):
     """The part of a kneesim scenario every exercise shares."""
+
+    #: Exercise-specific block -> the exercise that reads it (set by :func:`compose_scenario`).
+    block_owners: ClassVar[Mapping[str, str]] = {}
 
     exercise: str = Field("nervous_leg", description="which test to run")
     description: str = ""
@@ -183,7 +210,7 @@ class ScenarioBase(_Strict):
     deficiencies: dict[str, Fraction] = Field(
         default_factory=dict,
         description="strength fraction per ligament (ACL, PCL, MCL, LCL, PSCAP) or fibre; "
-        "0.05 or '5%'; 0 removes it",
+        "0.05 or '5%'; 0 removes it", json_schema_extra=LIGAMENT_NAMES_JSON_SCHEMA,
     )
     knee: Knee = Field(default_factory=Knee)
     solver: Solver = Field(default_factory=Solver)
@@ -195,6 +222,30 @@ class ScenarioBase(_Strict):
     def _bounded_lists(cls, data: Any) -> Any:
         check_list_sizes(data)
         return data
+
+    @classmethod
+    def misplaced_blocks(cls, data: Any) -> list[tuple[str, str]]:
+        """``(key, owner)`` of each block of ``data`` that another exercise reads."""
+        if not isinstance(data, dict):
+            return []
+        exercise = data.get("exercise", cls.model_fields["exercise"].default)
+        if not isinstance(exercise, str):
+            return []
+        return [(key, cls.block_owners[key]) for key in data
+                if cls.block_owners.get(key, exercise) != exercise]  # fmt: skip
+
+    @model_validator(mode="before")
+    @classmethod
+    def _blocks_of_the_exercise(cls, data: Any) -> Any:
+        """A block another exercise reads (``excitation:`` in a drawer scenario) is an
+        error: it would be silently ignored."""
+        for key, owner in cls.misplaced_blocks(data):
+            raise ValueError(f"{key}: {misplaced_message(owner, data['exercise'])}")
+        return data
+
+    def foreign_blocks(self) -> set[str]:
+        """The exercise-specific blocks this scenario's exercise does not read."""
+        return {k for k, owner in self.block_owners.items() if owner != self.exercise}
 
     @model_validator(mode="after")
     def _frequencies_fit_the_duration(self) -> ScenarioBase:
@@ -223,6 +274,7 @@ class ScenarioBase(_Strict):
 def compose_scenario(
     exercises: Sequence[str], default: str,
     blocks: Sequence[tuple[str, type[BaseModel], str]],
+    owners: Mapping[str, str] | None = None,
 ) -> type[ScenarioBase]:  # fmt: skip
     """The scenario model of these exercises: :class:`ScenarioBase` plus their blocks.
 
@@ -234,6 +286,9 @@ def compose_scenario(
         The exercise of a scenario that names none.
     blocks : sequence of (key, model, description)
         One top-level block per entry, defaulting to the model's defaults.
+    owners : mapping of block key to exercise name, optional
+        The exercise that reads each block; a scenario of another exercise that gives the
+        block is rejected.
     """
     fields: dict[str, Any] = {
         "exercise": (Literal[tuple(exercises)], Field(default, description="which test to run")),
@@ -242,8 +297,10 @@ def compose_scenario(
         if key in fields or key in ScenarioBase.model_fields:
             raise ValueError(f"scenario block {key!r} is declared twice")
         fields[key] = (model, Field(default_factory=model, description=description))
-    return create_model("Scenario", __base__=ScenarioBase, __doc__="A kneesim study.",
-                        **fields)  # fmt: skip
+    model = create_model("Scenario", __base__=ScenarioBase, __doc__="A kneesim study.",
+                         **fields)  # fmt: skip
+    model.block_owners = dict(owners or {})
+    return model
 
 
 def validate_scenario(model: type[ScenarioBase], raw: dict[str, Any], source: str):

@@ -8,11 +8,12 @@ from typing import Any
 
 from pydantic import ValidationError
 
-from kneesim.config.inputs import load_yaml_file
+from kneesim.config.inputs import key_lines, load_yaml_file, read_text_file
+from kneesim.config.settings import settings_for
 from kneesim.errors import KneesimUserError, excerpt
 
 #: "dotted.key: message" at the start of a cross-field check's message.
-_KEY_PREFIX = re.compile(r"^(?P<key>[a-z_]+(?:\.[a-z_]+)+): (?P<rest>.+)$", re.DOTALL)
+_KEY_PREFIX = re.compile(r"^(?P<key>[a-z_]+(?:\.[a-z_]+)*): (?P<rest>.+)$", re.DOTALL)
 
 
 def load_yaml_mapping(path: Path, what: str = "YAML") -> dict[str, Any]:
@@ -24,15 +25,11 @@ def load_yaml_mapping(path: Path, what: str = "YAML") -> dict[str, Any]:
     data = load_yaml_file(Path(path), what)
     if not isinstance(data, dict):
         raise KneesimUserError("expected a mapping of keys at the top level", source=str(path))
-    return data
+    return settings_for(Path(path), data)  # the command's --set, for its scenario only
 
 
-def validation_error_to_user_error(exc: ValidationError, source: str) -> KneesimUserError:
-    """First pydantic error as ``file: dotted.key: what is wrong (got ...)``.
-
-    The offending value is quoted as a short excerpt (the message stays one line).
-    """
-    err = exc.errors()[0]
+def _key_and_message(err: dict) -> tuple[str, str]:
+    """The dotted key and the message of one pydantic error (see below)."""
     key = ".".join(str(p) for p in err["loc"])
     msg = err["msg"]
     named = _KEY_PREFIX.match(msg.removeprefix("Value error, "))
@@ -40,12 +37,72 @@ def validation_error_to_user_error(exc: ValidationError, source: str) -> Kneesim
         key = ".".join(x for x in (key, named["key"]) if x)
         msg = named["rest"]
     key = key or "(top level)"
-    if err["type"] == "extra_forbidden":
+    if named:
+        pass  # the message says what is wrong; the input is the enclosing mapping
+    elif err["type"] == "extra_forbidden":
         msg = ("unknown key; remove it or check its spelling (see `kneesim schema`, or "
                "`kneesim schema --sweep` for a sweep file)")
     elif "input" in err and err["type"] != "missing":
         msg = f"{msg} (got {excerpt(err['input'])})"
+    return key, msg
+
+
+def line_of(lines: dict[tuple, int], key: str) -> int | None:
+    """Line of the dotted ``key`` (or of its nearest enclosing key that is in the file)."""
+    parts: list = [int(p) if p.isdigit() else p for p in key.split(".")]
+    while parts:
+        if tuple(parts) in lines:
+            return lines[tuple(parts)]
+        parts.pop()
+    return None
+
+
+def scenario_key_lines(path: Path) -> dict[tuple, int]:
+    """Line numbers of the keys of a scenario file (``{}`` if it cannot be read)."""
+    try:
+        return key_lines(read_text_file(Path(path), "scenario"))
+    except KneesimUserError:
+        return {}
+
+
+def all_validation_errors(exc: ValidationError, source: str,
+                          lines: dict[tuple, int] | None = None) -> list[KneesimUserError]:  # fmt: skip
+    """Every pydantic error as a user error ``file: line N: dotted.key: message``.
+
+    ``lines`` maps key paths to lines (:func:`scenario_key_lines`); a key set from the
+    command line (not in the file) is reported without a line.
+    """
+    out = []
+    for err in exc.errors():
+        key, msg = _key_and_message(err)
+        line = line_of(lines or {}, key) if key != "(top level)" else None
+        where = f"{source}: line {line}" if line is not None else source
+        out.append(KneesimUserError(msg, source=where, key=key))
+    return out
+
+
+def validation_error_to_user_error(exc: ValidationError, source: str) -> KneesimUserError:
+    """First pydantic error as ``file: dotted.key: what is wrong (got ...)``.
+
+    The offending value is quoted as a short excerpt (the message stays one line).
+    """
+    key, msg = _key_and_message(exc.errors()[0])
     more = len(exc.errors()) - 1
     if more:
         msg += f" [and {more} more problem{'s' if more > 1 else ''}]"
     return KneesimUserError(msg, source=source, key=key)
+
+
+def misplaced_block_errors(model, raw: dict[str, Any], source: str,
+                           lines: dict[tuple, int]) -> list[KneesimUserError]:  # fmt: skip
+    """One error per block of ``raw`` that another exercise reads (``model``: a scenario
+    model of :func:`kneesim.config.scenario.compose_scenario`)."""
+    from kneesim.config.scenario import misplaced_message
+
+    out = []
+    for key, owner in model.misplaced_blocks(raw):
+        line = line_of(lines, key)
+        where = f"{source}: line {line}" if line is not None else source
+        out.append(KneesimUserError(misplaced_message(owner, raw["exercise"]), source=where,
+                                    key=key))  # fmt: skip
+    return out

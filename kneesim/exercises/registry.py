@@ -36,6 +36,7 @@ EXERCISES: dict[str, Exercise] = {e.name: e for e in (
 Scenario: type[ScenarioBase] = compose_scenario(
     tuple(EXERCISES), next(iter(EXERCISES)),
     [(b.key, b.model, b.description) for e in EXERCISES.values() for b in e.blocks],
+    owners={b.key: e.name for e in EXERCISES.values() for b in e.blocks},
 )
 
 

@@ -24,11 +24,19 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationError, model_validator
+from pydantic import (
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Field,
+    ValidationError,
+    WithJsonSchema,
+    model_validator,
+)
 
 from kneesim.analysis.modes import Linearisation
 from kneesim.analysis.resonance import DEFAULT_MIN_PROMINENCE
-from kneesim.config.scenario import Fraction, Output
+from kneesim.config.scenario import LIGAMENT_NAMES_JSON_SCHEMA, Fraction, Output
 from kneesim.config.yaml_io import load_yaml_mapping, validation_error_to_user_error
 from kneesim.errors import KneesimUserError
 from kneesim.exercises.registry import Scenario, sweepable
@@ -53,6 +61,13 @@ def _models(value: Any) -> Any:
     return [value] if isinstance(value, str) else value
 
 
+#: JSON Schema of ``sweep.models``: ``both``, one model, or a list of distinct models.
+MODELS_JSON_SCHEMA = {"anyOf": [
+    {"enum": ["both", *ALL_MODELS]},
+    {"type": "array", "items": {"enum": list(ALL_MODELS)}, "minItems": 1, "uniqueItems": True},
+]}  # fmt: skip
+
+
 def condition_label(deficiencies: dict[str, float]) -> str:
     """Readable name of a ligament condition: ``intact``, ``ACL 5%``, ``PCL torn``."""
     if not deficiencies:
@@ -70,7 +85,7 @@ class ConditionSpec(_Strict):
     deficiencies: dict[str, Fraction] = Field(
         default_factory=dict,
         description="strength fraction per ligament (ACL, PCL, MCL, LCL, PSCAP) or fibre "
-        "[-]; 0.05 or '5%'; 0 = torn; {} = intact",
+        "[-]; 0.05 or '5%'; 0 = torn; {} = intact", json_schema_extra=LIGAMENT_NAMES_JSON_SCHEMA,
     )
 
     @model_validator(mode="after")
@@ -125,7 +140,8 @@ class SweepSpec(_Strict):
         "added unless reference: false)",
     )  # fmt: skip
     reference: bool = Field(True, description="include the intact knee as the reference")
-    models: Annotated[list[LigamentModel], BeforeValidator(_models)] = Field(
+    models: Annotated[list[LigamentModel], BeforeValidator(_models),
+                      WithJsonSchema(MODELS_JSON_SCHEMA)] = Field(
         default_factory=lambda: list(ALL_MODELS), min_length=1,
         description="ligament models: elastic, viscoelastic, or both",
     )  # fmt: skip
@@ -173,8 +189,58 @@ class SweepScenario(Scenario):
 
     def base_scenario(self) -> Scenario:
         """The run scenario shared by every case (grid keys left at their defaults)."""
-        data = self.model_dump(exclude={"sweep"})
+        data = self.model_dump(exclude={"sweep", *self.foreign_blocks()})
         return Scenario.model_validate(data)
+
+
+#: JSON Schema dialect of ``kneesim schema``.
+JSON_SCHEMA_DIALECT = "https://json-schema.org/draft/2020-12/schema"
+#: Files of the shipped schemas, in the repository's ``schema/`` folder.
+SCHEMA_FILES = {False: "kneesim-scenario.schema.json", True: "kneesim-sweep.schema.json"}
+
+
+def _exercise_blocks_rules(model: type[Scenario]) -> list[dict[str, Any]]:
+    """JSON Schema rules rejecting the blocks of other exercises (as validation does)."""
+    default = model.model_fields["exercise"].default
+    rules = []
+    for exercise in sorted(set(model.block_owners.values()) | {default}):
+        foreign = sorted(k for k, owner in model.block_owners.items() if owner != exercise)
+        condition: dict[str, Any] = {"properties": {"exercise": {"const": exercise}}}
+        if exercise != default:  # a file without exercise: runs the default one
+            condition["required"] = ["exercise"]
+        rules.append({"if": condition, "then": {"properties": {k: False for k in foreign}}})
+    return rules
+
+
+def json_schema(sweep: bool = False) -> dict[str, Any]:
+    """The JSON Schema of run scenarios (or of sweep files), as editors use it.
+
+    pydantic's schema of the scenario model, plus what the model checks in code and a
+    schema can say: the blocks of other exercises are refused, and (sweeps) the grid keys
+    ``deficiencies`` and ``ligament_model`` and the exercises a sweep cannot run. Checks
+    across values (a period within ``max_duration_s``, one amplitude per frequency) are
+    left to ``kneesim validate``.
+    """
+    from kneesim import __version__
+
+    model = SweepScenario if sweep else Scenario
+    body = model.model_json_schema()
+    if sweep:
+        body["properties"]["exercise"]["enum"] = list(SWEEP_EXERCISES)
+        for key in ("deficiencies", "ligament_model"):
+            body["properties"][key] = False
+    body["allOf"] = _exercise_blocks_rules(model)
+    kind = "sweep" if sweep else "scenario"
+    return {"$schema": JSON_SCHEMA_DIALECT,
+            "$id": f"urn:kneesim:{kind}-schema:{__version__}",
+            "title": f"kneesim {kind} file", **{k: v for k, v in body.items() if k != "title"}}
+
+
+def json_schema_text(sweep: bool = False) -> str:
+    """:func:`json_schema` as the text of the shipped file (2-space indent, newline)."""
+    import json
+
+    return json.dumps(json_schema(sweep), indent=2) + "\n"
 
 
 def is_sweep_mapping(raw: dict[str, Any]) -> bool:
@@ -241,26 +307,79 @@ def parse_strengths(values: list[str]) -> list[float]:
     return out
 
 
+def parse_condition(text: str, option: str = "--condition") -> dict[str, float]:
+    """``"ACL=0.05,MCL=0"`` (or ``ACL=5%``) as deficiencies; a user error otherwise."""
+    deficiencies: dict[str, Any] = {}
+    for item in str(text).split(","):
+        name, sep, value = item.partition("=")
+        name = name.strip()
+        if not sep or not name or not value.strip():
+            raise KneesimUserError(f"expected LIGAMENT=STRENGTH pairs like ACL=0.05,MCL=0, got "
+                                   f"{item.strip()!r}", key=option)  # fmt: skip
+        if name in deficiencies:
+            raise KneesimUserError(f"{name} is given twice in one condition", key=option)
+        deficiencies[name] = value.strip()
+    try:
+        return dict(ConditionSpec(deficiencies=deficiencies).deficiencies)
+    except ValidationError as exc:
+        raise KneesimUserError(f"{text!r}: " + exc.errors()[0]["msg"].removeprefix(
+            "Value error, "), key=option) from None  # fmt: skip
+
+
+def paired_conditions(pairs: list[tuple[str, list[str]]]) -> list[dict[str, float]]:
+    """One single-ligament condition per strength of each ``(ligament, strengths)`` pair:
+    ``[("ACL", ["0.1,0.05"]), ("PCL", ["0.5,0"])]`` gives ACL 10 %, ACL 5 %, PCL 50 %,
+    PCL torn (never ACL x PCL combinations; combined deficiencies are ``--condition``)."""
+    out: list[dict[str, float]] = []
+    for ligament, strengths in pairs:
+        if not strengths:
+            raise KneesimUserError(f"-l {ligament} has no strength; give its -s right after "
+                                   f"it, e.g. -l {ligament} -s 0.05", key="--ligament")  # fmt: skip
+        for fraction in dict.fromkeys(parse_strengths(strengths)):
+            condition = {ligament: fraction}
+            if condition not in out:
+                out.append(condition)
+    return out
+
+
 def with_overrides(
     scenario: SweepScenario, source: str, *, ligaments: list[str] | None = None,
     strengths: list[str] | None = None, frequencies_hz: list[float] | None = None,
     models: str | None = None, reference: bool | None = None,
     save_histories: bool | None = None, output: str | None = None,
+    pairs: list[tuple[str, list[str]]] | None = None,
+    conditions: list[dict[str, float]] | None = None,
+    settings: list[tuple[str, Any]] | None = None,
 ) -> SweepScenario:  # fmt: skip
     """The scenario with command-line grid options applied (re-validated).
 
-    ``ligaments`` x ``strengths`` replace the scenario's conditions: ``--ligament ACL
-    --ligament PCL --strength 0.5,0`` gives ACL 50 %, ACL torn, PCL 50 %, PCL torn.
+    The grid's conditions are replaced when any are given: ``pairs`` (each ``-l LIGAMENT``
+    with the ``-s`` values that follow it, see :func:`paired_conditions`), then
+    ``conditions`` (combined deficiencies, ``--condition ACL=0.05,MCL=0``). ``ligaments`` x
+    ``strengths`` (every strength for every ligament) is the form for callers without the
+    command-line order. ``settings`` are ``--set`` values
+    (:func:`kneesim.config.settings.apply_settings`).
     """
-    data = scenario.model_dump(mode="json", exclude_unset=False)
+    from kneesim.config.settings import apply_settings
+
+    data = scenario.model_dump(mode="json", exclude_unset=False,
+                               exclude=scenario.foreign_blocks())  # fmt: skip
     sweep = data["sweep"]
+    grid: list[dict[str, float]] = []
     if ligaments or strengths:
         if not ligaments or not strengths:
             raise KneesimUserError("give --ligament and --strength together, e.g. "
                                    "--ligament ACL --strength 0.05", key="--ligament")  # fmt: skip
-        # each strength once: ``-l ACL -s 0 -l PCL -s 0`` is ACL torn and PCL torn
         fractions = list(dict.fromkeys(parse_strengths(strengths)))
-        sweep["conditions"] = [{"deficiencies": {lig: s}} for lig in ligaments for s in fractions]
+        grid += [{lig: s} for lig in ligaments for s in fractions]
+    grid += paired_conditions(pairs or [])
+    for condition in conditions or []:
+        if condition in grid:
+            raise KneesimUserError(f"the condition {condition_label(condition)} is given twice",
+                                   key="--condition")  # fmt: skip
+        grid.append(condition)
+    if grid:
+        sweep["conditions"] = [{"deficiencies": c} for c in grid]
     if frequencies_hz is not None:
         data["excitation"]["frequencies_hz"] = frequencies_hz
     if models is not None:
@@ -273,4 +392,6 @@ def with_overrides(
         data["output"]["path"] = output
     for key in ("deficiencies", "ligament_model"):
         data.pop(key, None)
+    if settings:
+        data = apply_settings(data, settings, SweepScenario.model_fields, source)
     return sweep_from_mapping(data, source)

@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../../schema/kneesim-sweep.schema.json
 # Granados (2015), chapter V, the "nervous leg" frequency response: ACL at 10 % and 5 % strength against the intact knee (targets C2, C3, C4)
 # Seated, knee at 90 degrees; the ankle is driven vertically with the thesis Table 6
 # amplitudes (A = 0.625 m Hz^2 / f^2) at the Table 6 frequencies 5-40 Hz (the default
