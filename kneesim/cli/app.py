@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Annotated
+
 import typer
 from rich.console import Console
 from rich.text import Text
@@ -11,9 +13,13 @@ from kneesim.errors import one_line
 app = typer.Typer(
     name="kneesim",
     help="Two-dimensional dynamic knee model with viscoelastic ligaments (after Granados 2015).",
+    epilog="Examples:\n\n  kneesim run scenarios/nervous_leg.yaml\n\n  kneesim sweep -l ACL -s "
+    "0.1,0.05 -f 5:40:5\n\n  kneesim COMMAND --help",
     no_args_is_help=True,
-    add_completion=False,
+    add_completion=True,  # --install-completion / --show-completion (bash, zsh, fish)
     pretty_exceptions_enable=False,
+    rich_markup_mode=None,  # plain Click help: flags without "<bool>", epilogs as written
+    context_settings={"help_option_names": ["-h", "--help"]},
 )
 # markup=False: paths, keys, labels and messages are user text and print literally
 console = Console(soft_wrap=True, markup=False)
@@ -32,3 +38,20 @@ def fail_usage(exc: Exception) -> None:
     err_console.print(Text.assemble(("error:", "bold red"), " " + one_line(exc)),
                       highlight=False, soft_wrap=True)  # fmt: skip
     raise typer.Exit(EXIT_USAGE)
+
+
+def _print_version(value: bool) -> None:
+    if value:
+        from kneesim import __version__
+
+        console.print(f"kneesim {__version__}", highlight=False)
+        raise typer.Exit(0)
+
+
+@app.callback()
+def _main(
+    version: Annotated[bool, typer.Option(
+        "--version", callback=_print_version, is_eager=True,
+        help="print the kneesim version and exit")] = False,
+) -> None:  # fmt: skip
+    """Two-dimensional dynamic knee model with viscoelastic ligaments (after Granados 2015)."""

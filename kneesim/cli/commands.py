@@ -65,7 +65,8 @@ class ConsoleReporter:
 
 
 SetOption = Annotated[list[str] | None, typer.Option(
-    "--set", help="KEY=VALUE, repeatable: a dotted scenario key (knee.flexion_deg=80) or a "
+    "--set", metavar="KEY=VALUE",
+    help="KEY=VALUE, repeatable: a dotted scenario key (knee.flexion_deg=80) or a "
     "parameter of the knee (contact.tibiofemoral.stiffness_n_per_m2=8e7), validated like "
     "the file")]
 
@@ -78,18 +79,17 @@ def _settings(scenario: Path, texts: list[str] | None):
     return command_line_settings(scenario, parse_settings(texts), SweepScenario.model_fields)
 
 
-@app.command(epilog="""Examples:
-
+@app.command(epilog="""\b
+Examples:
   kneesim run scenarios/nervous_leg.yaml -o results/nervous_leg.h5
-
-  kneesim run scenarios/nervous_leg.yaml --set excitation.frequencies_hz=[20] --set deficiencies.ACL=0.05
-
+  kneesim run scenarios/nervous_leg.yaml --set excitation.frequencies_hz=20 --force
   kneesim run scenarios/drawer.yaml --set contact.tibiofemoral.stiffness_n_per_m2=8e7 --force
 """)
 def run(
     scenario: Annotated[Path, typer.Argument(help="scenario YAML file")],
     output: Annotated[Path | None, typer.Option(
-        "-o", "--output", help="HDF5 output (default: the scenario's output.path)")] = None,
+        "-o", "--output", metavar="H5",
+        help="HDF5 output (default: the scenario's output.path)")] = None,
     setting: SetOption = None,
     force: Annotated[bool, typer.Option(
         "--force", help="replace an existing output file (and run above the work limit)")
@@ -139,10 +139,9 @@ def _run(scenario: Path, output: Path | None, force: bool) -> None:
         raise typer.Exit(EXIT_FAILED)
 
 
-@app.command(epilog="""Examples:
-
+@app.command(epilog="""\b
+Examples:
   kneesim validate scenarios/drawer.yaml
-
   kneesim validate scenarios/thesis/full_grid.yaml --set knee.flexion_deg=80
 """)
 def validate(
@@ -233,10 +232,9 @@ def _validate_sweep(scenario: Path) -> None:
                   highlight=False)  # fmt: skip
 
 
-@app.command(epilog="""Examples:
-
+@app.command(epilog="""\b
+Examples:
   kneesim schema > kneesim-scenario.schema.json
-
   kneesim schema --sweep
 """)
 def schema(
@@ -252,10 +250,15 @@ def schema(
     sys.stdout.write(json_schema_text(sweep=sweep))
 
 
-@app.command()
+@app.command(epilog="""\b
+Examples:
+  kneesim plot results/nervous_leg.h5
+  kneesim plot results/sweep.h5 -o results/figures/sweep.png
+""")
 def plot(
     result: Annotated[Path, typer.Argument(help="HDF5 result file")],
-    output: Annotated[Path | None, typer.Option("-o", "--output", help="PNG path")] = None,
+    output: Annotated[Path | None, typer.Option("-o", "--output", metavar="PNG",
+    help="PNG path")] = None,
 ) -> None:
     """Plot a result file (time response, frequency response, drawer test) as PNG."""
     from kneesim.output.result_files import reading_result
@@ -272,7 +275,10 @@ def plot(
         console.print(f"wrote {p}", highlight=False)
 
 
-@app.command("parameter-sets")
+@app.command("parameter-sets", epilog="""\b
+Example:
+  kneesim parameter-sets
+""")
 def parameter_sets() -> None:
     """List the shipped parameter sets (a scenario picks one with parameters.set: NAME)."""
     from kneesim.parameters import describe_parameter_sets
@@ -281,17 +287,24 @@ def parameter_sets() -> None:
         console.print(f"{name}{' (default)' if default else ''}: {description}", highlight=False)
 
 
-@app.command()
+@app.command(epilog="""\b
+Examples:
+  kneesim check --static-only
+  kneesim check --set granados2015_table5 -f 10:40:5 -o results/check.md
+""")
 def check(
     parameter_set: Annotated[str | None, typer.Option(
-        "--set", help="shipped parameter set to check (default: the default set)")] = None,
+        "--set", metavar="NAME",
+        help="shipped parameter set to check (default: the default set)")] = None,
     parameters: Annotated[Path | None, typer.Option(
-        "--parameters", help="parameter-set YAML file to check instead of a shipped set")] = None,
+        "--parameters", metavar="YAML",
+        help="parameter-set YAML file to check instead of a shipped set")] = None,
     output: Annotated[Path, typer.Option(
-        "-o", "--output", help="report file: .json, .md (Markdown table) or .csv")
+        "-o", "--output", metavar="FILE", help="report file: .json, .md (Markdown table) or .csv")
     ] = Path("results/check.json"),
     frequencies: Annotated[str | None, typer.Option(
-        "--frequencies", "-f", help="nervous-leg grid [Hz]: comma list or start:stop:step "
+        "--frequencies", "-f", metavar="HZ",
+        help="nervous-leg grid [Hz]: comma list or start:stop:step "
         "(default 5:40:1)")] = None,
     static_only: Annotated[bool, typer.Option(
         "--static-only", help="only the static targets P1-P4 and C1 (seconds, not minutes)")
@@ -350,7 +363,11 @@ def _print_check(report) -> None:
     console.print(table)
 
 
-@app.command("fit-viscoelastic")
+@app.command("fit-viscoelastic", epilog="""\b
+Examples:
+  kneesim fit-viscoelastic curves.csv --reference-rate 0.01
+  kneesim fit-viscoelastic acl_curves.csv --split ACL --fibre-forces results/drawer.h5
+""")
 def fit_viscoelastic(
     curves: Annotated[Path, typer.Argument(help="multi-rate curves CSV")],
     reference_rate: Annotated[

@@ -254,16 +254,14 @@ class PairedOptionsCommand(TyperCommand):
         return super().parse_args(ctx, args)
 
 
-def _pairs_from_command_line() -> list[tuple[str, list[str]]]:
-    import click
-
-    ctx = click.get_current_context(silent=True)
+def _pairs_from_command_line(ctx: typer.Context | None) -> list[tuple[str, list[str]]]:
     return ligament_strength_pairs(ctx.meta.get("kneesim.argv", []) if ctx else [])
 
 
 def _grid_scenario(scenario: Path | None, ligaments, strengths, frequencies, model,
                    no_reference: bool, save_histories: bool | None, output: Path | None,
-                   conditions: list[str] | None = None, settings: list[str] | None = None):
+                   conditions: list[str] | None = None, settings: list[str] | None = None,
+                   ctx: typer.Context | None = None):
     """Sweep scenario from ``--scenario`` (or defaults) and the grid options.
 
     ``-l``/``-s`` are paired in their command-line order; ``ligaments`` and ``strengths``
@@ -281,7 +279,7 @@ def _grid_scenario(scenario: Path | None, ligaments, strengths, frequencies, mod
     if model is not None and model not in MODEL_CHOICES:
         raise KneesimUserError(f"unknown model {model!r}; use elastic, viscoelastic or both",
                                key="--model")  # fmt: skip
-    pairs = _pairs_from_command_line()
+    pairs = _pairs_from_command_line(ctx)
     if strengths and not ligaments:
         raise KneesimUserError("give each --strength after its --ligament, e.g. --ligament "
                                "ACL --strength 0.05", key="--strength")  # fmt: skip
@@ -323,56 +321,60 @@ def print_resolved_grid(scenario, source: str) -> None:
 
 
 LigamentOpt = Annotated[list[str] | None, typer.Option(
-    "--ligament", "-l", help="ligament (ACL, PCL, MCL, LCL, PSCAP) or fibre; repeatable. "
+    "--ligament", "-l", metavar="LIGAMENT",
+    help="ligament (ACL, PCL, MCL, LCL, PSCAP) or fibre; repeatable. "
     "Each -l takes the -s values that follow it: -l ACL -s 0.1,0.05 -l PCL -s 0 is ACL 10 %, "
     "ACL 5 %, PCL torn (one ligament per condition; combine with --condition)")]
 StrengthOpt = Annotated[list[str] | None, typer.Option(
-    "--strength", "-s", help="strength fraction of the -l before it: 0.05, 5% or a comma "
+    "--strength", "-s", metavar="STRENGTH",
+    help="strength fraction of the -l before it: 0.05, 5% or a comma "
     "list; repeatable")]
 ConditionOpt = Annotated[list[str] | None, typer.Option(
-    "--condition", "-c", help="one condition of combined deficiencies, e.g. "
+    "--condition", "-c", metavar="LIG=S,...", help="one condition of combined deficiencies, e.g. "
     "\"ACL=0.05,MCL=0\" (ACL at 5 % and MCL torn); repeatable")]
 SetOpt = Annotated[list[str] | None, typer.Option(
-    "--set", help="KEY=VALUE, repeatable: a dotted scenario key (knee.flexion_deg=80) or a "
+    "--set", metavar="KEY=VALUE",
+    help="KEY=VALUE, repeatable: a dotted scenario key (knee.flexion_deg=80) or a "
     "parameter of the knee (contact.tibiofemoral.stiffness_n_per_m2=8e7), validated like "
     "the file")]
 FrequenciesOpt = Annotated[str | None, typer.Option(
-    "--frequencies", "-f", help="Hz: comma list 5,10,20 or range 5:40:2.5 (default: the "
+    "--frequencies", "-f", metavar="HZ",
+    help="Hz: comma list 5,10,20 or range 5:40:2.5 (default: the "
     "scenario's, else thesis Table 6)")]
 ModelOpt = Annotated[str | None, typer.Option(
-    "--model", "-m", help="elastic | viscoelastic | both (default: both)")]
+    "--model", "-m", metavar="MODEL", help="elastic | viscoelastic | both (default: both)")]
 ScenarioOpt = Annotated[Path | None, typer.Option(
-    "--scenario", help="base scenario (run or sweep YAML) for every other setting")]
+    "--scenario", metavar="YAML", help="base scenario (run or sweep YAML) for every other setting")]
 NoReferenceOpt = Annotated[bool, typer.Option(
     "--no-reference", help="do not add the intact knee")]
 
-SWEEP_EPILOG = """Examples:
-
+SWEEP_EPILOG = """\b
+Examples:
   kneesim sweep -l ACL -s 0.1,0.05 -l PCL -s 0.5,0 -f 5:40:5 -o results/acl_pcl.h5
-
   kneesim sweep -c "ACL=0.05,MCL=0" -m viscoelastic -f 20,30
-
   kneesim sweep --scenario scenarios/thesis/fig30_acl10_acl5_vs_intact.yaml --resume
-
   kneesim sweep -l ACL -s 0 --set contact.tibiofemoral.stiffness_n_per_m2=8e7 -f 20
 """
 
 
 @app.command(cls=PairedOptionsCommand, epilog=SWEEP_EPILOG)
 def sweep(
-    ligament: LigamentOpt = None, strength: StrengthOpt = None,
+    ctx: typer.Context, ligament: LigamentOpt = None, strength: StrengthOpt = None,
     condition: ConditionOpt = None, frequencies: FrequenciesOpt = None,
     model: ModelOpt = None, scenario: ScenarioOpt = None,
     no_reference: NoReferenceOpt = False, setting: SetOpt = None,
     output: Annotated[Path | None, typer.Option(
-        "-o", "--output", help="HDF5 output (default: the scenario's output.path, else "
+        "-o", "--output", metavar="H5",
+        help="HDF5 output (default: the scenario's output.path, else "
         "results/sweep.h5); an existing file needs --resume or --force")] = None,
     workers: Annotated[int | None, typer.Option(
-        "--workers", "-j", min=1, help="worker processes (default: all cores; 1: serial)")] = None,
+        "--workers", "-j", metavar="N", min=1,
+        help="worker processes (default: all cores; 1: serial)")] = None,
     executor: Annotated[str | None, typer.Option(
-        "--executor", help="local (worker processes) | dask")] = None,
+        "--executor", metavar="EXECUTOR", help="local (worker processes) | dask")] = None,
     scheduler: Annotated[str | None, typer.Option(
-        "--scheduler", help="Dask scheduler address, e.g. tcp://scheduler-host:8786")] = None,
+        "--scheduler", metavar="ADDRESS",
+        help="Dask scheduler address, e.g. tcp://scheduler-host:8786")] = None,
     resume: Annotated[bool, typer.Option(
         "--resume", help="reuse the finished cases of the output file")] = False,
     save_histories: Annotated[bool, typer.Option(
@@ -394,7 +396,7 @@ def sweep(
         histories = True if save_histories else None
         sc, source = _grid_scenario(scenario, ligament, strength, frequencies, model,
                                     no_reference, histories, output, condition,
-                                    setting)  # fmt: skip
+                                    setting, ctx)  # fmt: skip
         print_resolved_grid(sc, source)
     except KneesimUserError as exc:
         fail_usage(exc)
@@ -402,19 +404,18 @@ def sweep(
     _run_sweep_cli(sc, source, output, execution, resume, force)
 
 
-@app.command(cls=PairedOptionsCommand, epilog="""Examples:
-
+@app.command(cls=PairedOptionsCommand, epilog="""\b
+Examples:
   kneesim modes
-
   kneesim modes -l ACL -s 0.5,0 -m viscoelastic --linearisation flat
 """)
 def modes(
-    ligament: LigamentOpt = None, strength: StrengthOpt = None,
+    ctx: typer.Context, ligament: LigamentOpt = None, strength: StrengthOpt = None,
     condition: ConditionOpt = None, model: ModelOpt = None,
     scenario: ScenarioOpt = None, no_reference: NoReferenceOpt = False,
     setting: SetOpt = None,
     linearisation: Annotated[str | None, typer.Option(
-        "--linearisation", help="viscoelastic: describing | flat | loading "
+        "--linearisation", metavar="NAME", help="viscoelastic: describing | flat | loading "
         "(see kneesim.analysis.modes)")] = None,
 ) -> None:  # fmt: skip
     """Natural frequencies and damping ratios of the linearised model, per condition."""
@@ -425,7 +426,7 @@ def modes(
 
     try:
         sc, source = _grid_scenario(scenario, ligament, strength, None, model, no_reference,
-                                    None, None, condition, setting)  # fmt: skip
+                                    None, None, condition, setting, ctx)  # fmt: skip
         lin = linearisation or sc.sweep.analysis.linearisation
         if lin not in LINEARISATIONS:
             known = ", ".join(LINEARISATIONS)
@@ -451,12 +452,18 @@ def modes(
     console.print(table)
 
 
-@app.command()
+@app.command(epilog="""\b
+Examples:
+  kneesim compare results/new.h5 results/reference.h5
+  kneesim compare results/new.h5 results/reference.h5 --rtol 1e-4 --atol 1e-8
+""")
 def compare(
     a: Annotated[Path, typer.Argument(help="result file (sweep or run)")],
     b: Annotated[Path, typer.Argument(help="reference result file")],
-    rtol: Annotated[float, typer.Option(help="relative tolerance [-]")] = 1e-6,
-    atol: Annotated[float, typer.Option(help="absolute tolerance [units of each value]")] = 1e-9,
+    rtol: Annotated[float, typer.Option(metavar="RTOL", show_default=True,
+                                        help="relative tolerance [-]")] = 1e-6,
+    atol: Annotated[float, typer.Option(metavar="ATOL", show_default=True,
+                                        help="absolute tolerance [units of each value]")] = 1e-9,
 ) -> None:  # fmt: skip
     """Compare two result files; exit 1 if any value differs beyond the tolerances."""
     from kneesim.study.compare import compare_files

@@ -31,8 +31,8 @@ def load_yaml_mapping(path: Path, what: str = "YAML") -> dict[str, Any]:
 def _key_and_message(err: dict) -> tuple[str, str]:
     """The dotted key and the message of one pydantic error (see below)."""
     key = ".".join(str(p) for p in err["loc"])
-    msg = err["msg"]
-    named = _KEY_PREFIX.match(msg.removeprefix("Value error, "))
+    msg = err["msg"].removeprefix("Value error, ")
+    named = _KEY_PREFIX.match(msg)
     if named:  # a check across fields names its key first: "excitation.frequencies_hz: ..."
         key = ".".join(x for x in (key, named["key"]) if x)
         msg = named["rest"]
@@ -42,7 +42,7 @@ def _key_and_message(err: dict) -> tuple[str, str]:
     elif err["type"] == "extra_forbidden":
         msg = ("unknown key; remove it or check its spelling (see `kneesim schema`, or "
                "`kneesim schema --sweep` for a sweep file)")
-    elif "input" in err and err["type"] != "missing":
+    elif "input" in err and err["type"] != "missing" and err["loc"]:
         msg = f"{msg} (got {excerpt(err['input'])})"
     return key, msg
 
@@ -65,8 +65,9 @@ def scenario_key_lines(path: Path) -> dict[tuple, int]:
         return {}
 
 
-def all_validation_errors(exc: ValidationError, source: str,
-                          lines: dict[tuple, int] | None = None) -> list[KneesimUserError]:  # fmt: skip
+def all_validation_errors(
+    exc: ValidationError, source: str, lines: dict[tuple, int] | None = None,
+) -> list[KneesimUserError]:
     """Every pydantic error as a user error ``file: line N: dotted.key: message``.
 
     ``lines`` maps key paths to lines (:func:`scenario_key_lines`); a key set from the
