@@ -170,10 +170,10 @@ def _report_schema_errors(scenario: Path) -> None:
     """Every schema error of the file, one line each with its line number; exit 2 if any."""
     from pydantic import ValidationError
 
+    from kneesim.config.scenario import misplaced_block_errors
     from kneesim.config.yaml_io import (
         all_validation_errors,
         load_yaml_mapping,
-        misplaced_block_errors,
         scenario_key_lines,
     )
     from kneesim.exercises.registry import Scenario

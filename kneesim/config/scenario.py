@@ -30,7 +30,8 @@ from pydantic import (
 
 from kneesim.anatomy import FIBRE_NAMES, LIGAMENT_FIBRES
 from kneesim.config.limits import MAX_FREQUENCIES, check_list_sizes
-from kneesim.config.yaml_io import validation_error_to_user_error
+from kneesim.config.yaml_io import line_of, validation_error_to_user_error
+from kneesim.errors import KneesimUserError
 
 #: Table 6 of the thesis: A f^2 = 0.625 m Hz^2, i.e. a constant acceleration amplitude
 #: A (2 pi f)^2 = 24.67 m/s^2.
@@ -309,3 +310,16 @@ def validate_scenario(model: type[ScenarioBase], raw: dict[str, Any], source: st
         return model.model_validate(raw)
     except ValidationError as exc:
         raise validation_error_to_user_error(exc, source) from None
+
+
+def misplaced_block_errors(model, raw: dict[str, Any], source: str,
+                           lines: dict[tuple, int]) -> list[KneesimUserError]:  # fmt: skip
+    """One error per block of ``raw`` that another exercise reads (``model``: a scenario
+    model of :func:`kneesim.config.scenario.compose_scenario`)."""
+    out = []
+    for key, owner in model.misplaced_blocks(raw):
+        line = line_of(lines, key)
+        where = f"{source}: line {line}" if line is not None else source
+        out.append(KneesimUserError(misplaced_message(owner, raw["exercise"]), source=where,
+                                    key=key))  # fmt: skip
+    return out

@@ -93,17 +93,3 @@ def validation_error_to_user_error(exc: ValidationError, source: str) -> Kneesim
         msg += f" [and {more} more problem{'s' if more > 1 else ''}]"
     return KneesimUserError(msg, source=source, key=key)
 
-
-def misplaced_block_errors(model, raw: dict[str, Any], source: str,
-                           lines: dict[tuple, int]) -> list[KneesimUserError]:  # fmt: skip
-    """One error per block of ``raw`` that another exercise reads (``model``: a scenario
-    model of :func:`kneesim.config.scenario.compose_scenario`)."""
-    from kneesim.config.scenario import misplaced_message
-
-    out = []
-    for key, owner in model.misplaced_blocks(raw):
-        line = line_of(lines, key)
-        where = f"{source}: line {line}" if line is not None else source
-        out.append(KneesimUserError(misplaced_message(owner, raw["exercise"]), source=where,
-                                    key=key))  # fmt: skip
-    return out
