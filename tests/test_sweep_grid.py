@@ -117,7 +117,7 @@ def test_run_scenario_files_become_one_condition_sweeps(tmp_path):
     sc, _ = load_sweep_scenario(path)
     assert sc.sweep.models == ["elastic"]
     assert [c.label for c in sc.sweep.conditions] == ["PCL torn"]
-    assert sc.output.path == "results/sweep.h5"
+    assert sc.output.path == (tmp_path / "results" / "sweep.h5").as_posix()  # beside the file
 
 
 @pytest.mark.parametrize("path", THESIS, ids=[p.stem for p in THESIS])

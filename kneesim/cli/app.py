@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Annotated
 
 import typer
@@ -55,3 +56,23 @@ def _main(
         help="print the kneesim version and exit")] = False,
 ) -> None:  # fmt: skip
     """Two-dimensional dynamic knee model with viscoelastic ligaments (after Granados 2015)."""
+
+
+def refuse_existing_output(out: Path, key: str, *, force: bool, resume: bool = False,
+                           can_resume: bool = False) -> bool:  # fmt: skip
+    """Refuse to replace an existing output file unless ``force`` (or ``resume``).
+
+    Returns whether the output's folder must be created (it is, and the command says so).
+    """
+    from kneesim.errors import KneesimUserError
+
+    if out.exists() and not (force or resume):
+        fix = "--resume to continue it or --force to replace it" if can_resume else (
+            "--force to replace it, or another -o")
+        raise KneesimUserError(f"{out} exists; give {fix}", key=key)
+    return not out.parent.exists()
+
+
+def say_created(folder: Path) -> None:
+    """State that a missing output folder was created."""
+    err_console.print(f"created folder {folder} for the output", highlight=False)

@@ -11,7 +11,17 @@ from typing import Annotated
 import typer
 import yaml
 
-from kneesim.cli.app import EXIT_FAILED, EXIT_USAGE, app, console, err_console, fail_usage, red
+from kneesim.cli.app import (
+    EXIT_FAILED,
+    EXIT_USAGE,
+    app,
+    console,
+    err_console,
+    fail_usage,
+    red,
+    refuse_existing_output,
+    say_created,
+)
 from kneesim.errors import KneesimUserError, one_line
 
 
@@ -118,6 +128,9 @@ def _run(scenario: Path, output: Path | None, force: bool) -> None:
     reporter = ConsoleReporter(sys.stderr.isatty())
     try:
         out = check_run_output(scenario, output, force)
+        new_folder = refuse_existing_output(out, "-o" if output else "output.path", force=force)
+        if new_folder:
+            say_created(out.parent)
         with output_lock(out):
             summary = run_interruptible(lambda: run_scenario(scenario, output, reporter), out)
     except KneesimUserError as exc:

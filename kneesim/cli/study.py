@@ -17,7 +17,16 @@ import typer
 from rich.table import Table
 from typer.core import TyperCommand
 
-from kneesim.cli.app import EXIT_FAILED, app, console, err_console, fail_usage, red
+from kneesim.cli.app import (
+    EXIT_FAILED,
+    app,
+    console,
+    err_console,
+    fail_usage,
+    red,
+    refuse_existing_output,
+    say_created,
+)
 from kneesim.errors import KneesimUserError
 from kneesim.study.interrupts import check_requested
 
@@ -172,6 +181,9 @@ def _run_sweep_cli(scenario, source: str, output: Path | None, execution, resume
     reporter = SweepConsoleReporter(sys.stderr.isatty())
     try:
         out = check_sweep_output(scenario, source, output, resume, force)
+        if refuse_existing_output(out, "-o" if output else "output.path", force=force,
+                                  resume=resume, can_resume=True):  # fmt: skip
+            say_created(out.parent)
         with output_lock(out):  # SystemError: Ctrl-C inside a compiled serial case
             summary = run_interruptible(lambda: run_sweep(
                 scenario, source, output, execution=execution, resume=resume,

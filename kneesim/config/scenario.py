@@ -15,6 +15,7 @@ period of every nervous-leg frequency must fit within ``max_duration_s``.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from pathlib import Path
 from typing import Annotated, Any, ClassVar, Literal
 
 from pydantic import (
@@ -187,7 +188,9 @@ class Parameters(_Strict):
 
 
 class Output(_Strict):
-    path: str = Field("results/run.h5", description="HDF5 result file (relative to the cwd)")
+    path: str = Field("results/run.h5", description="HDF5 result file, relative to the "
+                      "scenario file's folder (the default too); -o on the command line is "
+                      "relative to the current directory")
     save_histories: bool = Field(True, description="store full time histories")
 
 
@@ -304,8 +307,33 @@ def compose_scenario(
     return model
 
 
-def validate_scenario(model: type[ScenarioBase], raw: dict[str, Any], source: str):
-    """Validate a scenario mapping; errors name ``source`` and the dotted key."""
+def with_relative_output(raw: dict[str, Any], folder: Path, default: str) -> dict[str, Any]:
+    """``raw`` with its ``output.path`` (or ``default`` when it names none) taken relative
+    to ``folder``, the scenario file's folder; an absolute path is kept as written.
+
+    Every path a scenario names is relative to the scenario file: the parameter file, the
+    quadriceps table and, with this, the output.
+    """
+    output = raw.get("output", {})
+    output = {} if output is None else output
+    if not isinstance(output, dict):
+        return raw  # validation reports it
+    path = output.get("path", default)
+    if not isinstance(path, str) or not path or Path(path).is_absolute():
+        return raw
+    return {**raw, "output": {**output, "path": (Path(folder) / path).as_posix()}}
+
+
+def validate_scenario(model: type[ScenarioBase], raw: dict[str, Any], source: str,
+                      relative_to: Path | None = None):  # fmt: skip
+    """Validate a scenario mapping; errors name ``source`` and the dotted key.
+
+    ``relative_to`` is the scenario file's folder: its output path is taken relative to it
+    (:func:`with_relative_output`).
+    """
+    if relative_to is not None and isinstance(raw, dict):
+        default = model.model_fields["output"].get_default(call_default_factory=True).path
+        raw = with_relative_output(raw, relative_to, default)
     try:
         return model.model_validate(raw)
     except ValidationError as exc:

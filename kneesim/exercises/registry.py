@@ -57,4 +57,4 @@ def sweepable() -> tuple[str, ...]:
 def load_scenario(path: Path) -> tuple[ScenarioBase, dict[str, Any]]:
     """Read and validate a scenario file; returns the model and the raw mapping."""
     raw = load_yaml_mapping(Path(path), "scenario")
-    return validate_scenario(Scenario, raw, str(path)), raw
+    return validate_scenario(Scenario, raw, str(path), relative_to=Path(path).parent), raw

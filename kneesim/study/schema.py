@@ -36,7 +36,12 @@ from pydantic import (
 
 from kneesim.analysis.modes import Linearisation
 from kneesim.analysis.resonance import DEFAULT_MIN_PROMINENCE
-from kneesim.config.scenario import LIGAMENT_NAMES_JSON_SCHEMA, Fraction, Output
+from kneesim.config.scenario import (
+    LIGAMENT_NAMES_JSON_SCHEMA,
+    Fraction,
+    Output,
+    with_relative_output,
+)
 from kneesim.config.yaml_io import load_yaml_mapping, validation_error_to_user_error
 from kneesim.errors import KneesimUserError
 from kneesim.exercises.registry import Scenario, sweepable
@@ -269,11 +274,14 @@ def load_sweep_scenario(path: Path) -> tuple[SweepScenario, dict[str, Any]]:
 
     A run scenario without ``sweep`` becomes a sweep of its own deficiencies and ligament
     model over its frequencies, with the intact reference, so ``kneesim sweep --scenario``
-    accepts either kind of file.
+    accepts either kind of file (a run file's output path is not the sweep's: a sweep of it
+    writes ``results/sweep.h5``). The output path is relative to the scenario file's folder.
     """
     raw = load_yaml_mapping(Path(path), "scenario")
+    folder = Path(path).parent  # the output path is relative to the scenario file
     if is_sweep_mapping(raw):
-        return sweep_from_mapping(raw, str(path)), raw
+        return sweep_from_mapping(with_relative_output(raw, folder, DEFAULT_SWEEP_OUTPUT),
+                                  str(path)), raw  # fmt: skip
     converted = dict(raw)
     deficiencies = converted.pop("deficiencies", {}) or {}
     model = converted.pop("ligament_model", None)
@@ -284,6 +292,7 @@ def load_sweep_scenario(path: Path) -> tuple[SweepScenario, dict[str, Any]]:
     converted["sweep"] = sweep
     if isinstance(converted.get("output"), dict):  # a run file's path is not the sweep's
         converted["output"] = {k: v for k, v in converted["output"].items() if k != "path"}
+    converted = with_relative_output(converted, folder, DEFAULT_SWEEP_OUTPUT)
     return sweep_from_mapping(converted, str(path)), raw
 
 
