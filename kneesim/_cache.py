@@ -4,23 +4,36 @@ numba re-compiles a cached function only when the file that defines it changes, 
 function it calls from another module changes (numba documentation, "Notes on caching":
 "changes in other files ... are not detected"). The compiled integrators live in
 ``model/integrate.py`` but inline the kernel, the force laws and the contact code of other
-modules, so an edit there could silently run stale machine code. kneesim therefore points
-numba at a cache directory named after a digest of the source of the compiled code: every
-module that uses numba and every kneesim module those import (constants, tables), found
-from their import statements (read as text, without importing them). An edit there starts
-a fresh cache; edits elsewhere (the command line, outputs, studies) keep it, and unchanged
-code (including every worker process of a sweep, which imports the same files) reuses it.
+modules, so an edit there could silently run stale machine code. kneesim therefore caches
+its kernels in a directory named after its version and a digest of the source of the
+compiled code: every module that uses numba and every kneesim module those import
+(constants, tables), found from their import statements (read as text, without importing
+them). An edit there starts a fresh cache; edits elsewhere (the command line, outputs,
+studies) keep it, and unchanged code (including every worker process of a sweep, which
+imports the same files) reuses it.
 
-The directory is ``$XDG_CACHE_HOME/kneesim/numba-<digest>`` (``~/.cache`` without
-``XDG_CACHE_HOME``). Setting ``NUMBA_CACHE_DIR`` yourself overrides all of this. Old
-directories are not removed automatically (one is about 30 MB); ``make clean-cache``
-removes them all.
+Only kneesim's own kernels are redirected: a numba cache locator
+(:class:`KneesimCacheLocator`, numba's ``numba.core.caching`` locator interface) is put
+first in numba's list, and it answers only for files inside the kneesim package. Other
+numba code in the same process (a notebook's own ``@njit(cache=True)`` functions) and child
+processes keep numba's own settings: ``import kneesim`` sets no environment variable. The
+locator is installed when numba is first imported, so ``import kneesim`` does not import
+numba itself.
+
+The directory is ``<user cache dir>/numba-<version>-<digest>``, the user cache directory
+being the platform's (``platformdirs.user_cache_dir("kneesim")``: ``~/.cache/kneesim`` or
+``$XDG_CACHE_HOME/kneesim`` on Linux, ``~/Library/Caches/kneesim`` on macOS,
+``%LOCALAPPDATA%\\kneesim\\Cache`` on Windows). Setting ``NUMBA_CACHE_DIR`` yourself
+sends kneesim's kernels there too, as numba does for every function. Old directories are
+not removed automatically (one is about 30 MB); ``make clean-cache`` removes them all.
 """
 
 from __future__ import annotations
 
 import functools
 import hashlib
+import importlib.abc
+import importlib.util
 import os
 import re
 import sys
@@ -101,18 +114,102 @@ def package_digest(root: Path = PACKAGE_ROOT) -> str:
     return _digest_files(root, sorted(root.rglob("*.py")))
 
 
+def kneesim_version() -> str:
+    """The installed kneesim version (``unknown`` when run from an uninstalled tree)."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("kneesim")
+    except PackageNotFoundError:
+        return "unknown"
+
+
 def cache_base() -> Path:
-    """``$XDG_CACHE_HOME/kneesim`` or ``~/.cache/kneesim``."""
-    xdg = os.environ.get("XDG_CACHE_HOME")
-    return (Path(xdg) if xdg else Path.home() / ".cache") / "kneesim"
+    """The platform's user cache directory of kneesim (see the module docstring)."""
+    import platformdirs
+
+    return Path(platformdirs.user_cache_dir("kneesim", appauthor=False))
+
+
+@functools.cache
+def kernel_cache_dir() -> Path:
+    """Where kneesim's compiled kernels are cached: keyed by version and source digest."""
+    return cache_base() / f"numba-{kneesim_version()}-{source_digest()}"
+
+
+def _locator_class():
+    """numba's cache-locator interface, implemented for the kneesim package's files."""
+    from numba.core import caching, config
+
+    # public names since numba 0.61, underscored before
+    base = getattr(caching, "UserProvidedCacheLocator", None) or caching._UserProvidedCacheLocator
+
+    class KneesimCacheLocator(base):
+        """Caches functions defined in kneesim's own files in :func:`kernel_cache_dir`."""
+
+        def __init__(self, py_func, py_file):
+            super().__init__(py_func, py_file)
+            self._cache_path = os.path.join(str(kernel_cache_dir()),
+                                            self.get_suitable_cache_subpath(py_file))
+
+        @classmethod
+        def from_function(cls, py_func, py_file):
+            if config.CACHE_DIR:  # the user's NUMBA_CACHE_DIR: numba's own locator
+                return None
+            try:
+                inside = Path(py_file).resolve().is_relative_to(PACKAGE_ROOT)
+            except (OSError, ValueError):
+                return None
+            if not inside or not os.path.exists(py_file):
+                return None
+            self = cls(py_func, py_file)
+            try:
+                self.ensure_cache_path()
+            except OSError:  # not writable: numba's next locator
+                return None
+            return self
+
+    return KneesimCacheLocator
+
+
+def install_locator() -> None:
+    """Put kneesim's locator first in numba's list (once; numba must be importable)."""
+    from numba.core import caching
+
+    impl = getattr(caching, "CacheImpl", None) or caching._CacheImpl
+    classes = impl._locator_classes
+    if not any(getattr(c, "__name__", "") == "KneesimCacheLocator" for c in classes):
+        classes.insert(0, _locator_class())
+
+
+class _AfterNumbaImport(importlib.abc.MetaPathFinder):
+    """Installs the locator right after ``numba`` is imported (before any kernel exists)."""
+
+    def find_spec(self, name, path=None, target=None):
+        if name != "numba":
+            return None
+        sys.meta_path.remove(self)
+        spec = importlib.util.find_spec(name)
+        if spec is None or spec.loader is None:
+            return spec
+        loader = spec.loader
+
+        class Loader(importlib.abc.Loader):
+            def create_module(self, spec):
+                return loader.create_module(spec)
+
+            def exec_module(self, module):
+                loader.exec_module(module)
+                install_locator()
+
+        spec.loader = Loader()
+        return spec
 
 
 def configure_numba_cache() -> None:
-    """Set ``NUMBA_CACHE_DIR`` to the source-keyed directory unless the user set it."""
-    if os.environ.get("NUMBA_CACHE_DIR"):
-        return
-    directory = str(cache_base() / f"numba-{source_digest()}")
-    os.environ["NUMBA_CACHE_DIR"] = directory  # inherited by worker processes
-    numba = sys.modules.get("numba")
-    if numba is not None:  # numba read its configuration already
-        numba.config.CACHE_DIR = directory
+    """Send kneesim's compiled kernels to :func:`kernel_cache_dir` (see the module
+    docstring); sets no environment variable and imports no numba."""
+    if "numba" in sys.modules:
+        install_locator()
+    elif not any(isinstance(f, _AfterNumbaImport) for f in sys.meta_path):
+        sys.meta_path.insert(0, _AfterNumbaImport())

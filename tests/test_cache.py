@@ -45,17 +45,42 @@ def run_python(code, env):
                           env=env, check=True).stdout.strip()  # fmt: skip
 
 
-def test_importing_kneesim_points_numba_at_the_source_keyed_directory(tmp_path):
+KERNEL_PATHS = """
+import os, sys, kneesim
+assert "numba" not in sys.modules and "NUMBA_CACHE_DIR" not in os.environ
+from kneesim.model import integrate
+import numba
+from numba.core import caching
+kernels = [v for v in vars(integrate).values() if getattr(v, "_cache", None) is not None
+           and hasattr(v._cache, "_cache_path")]
+print(kernels[0]._cache._cache_path)
+print(numba.config.CACHE_DIR or "-", os.environ.get("NUMBA_CACHE_DIR", "-"))
+"""
+
+
+def test_kneesim_kernels_are_cached_in_the_platform_directory_keyed_by_version(tmp_path):
     env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
     env["XDG_CACHE_HOME"] = str(tmp_path)
-    code = "import kneesim, numba; print(numba.config.CACHE_DIR)"
-    assert run_python(code, env) == str(tmp_path / "kneesim" / f"numba-{source_digest()}")
-    # numba imported first: still redirected
-    code = "import numba, kneesim; print(numba.config.CACHE_DIR)"
-    assert run_python(code, env) == str(tmp_path / "kneesim" / f"numba-{source_digest()}")
+    path, settings = run_python(KERNEL_PATHS, env).splitlines()
+    from kneesim import __version__
+
+    expected = tmp_path / "kneesim" / f"numba-{__version__}-{source_digest()}"
+    assert path.startswith(str(expected) + os.sep)
+    assert settings == "- -"  # numba's own settings and the environment are untouched
+
+
+def test_other_numba_code_keeps_numbas_own_cache(tmp_path):
+    module = tmp_path / "mine.py"
+    module.write_text("import numba\n@numba.njit(cache=True)\ndef f(x):\n    return x + 1\n")
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
+    env["XDG_CACHE_HOME"] = str(tmp_path / "xdg")
+    env["PYTHONPATH"] = str(tmp_path)
+    code = "import kneesim, mine; print(mine.f._cache._cache_path)"
+    assert run_python(code, env) == str(tmp_path / "__pycache__")
 
 
 def test_a_user_cache_directory_is_respected(tmp_path):
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "mine")}
-    code = "import kneesim, numba; print(numba.config.CACHE_DIR)"
-    assert run_python(code, env) == str(tmp_path / "mine")
+    path, _ = run_python(KERNEL_PATHS.replace('and "NUMBA_CACHE_DIR" not in os.environ', ""),
+                         env).splitlines()  # fmt: skip
+    assert path.startswith(str(tmp_path / "mine"))

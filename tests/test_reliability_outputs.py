@@ -125,9 +125,10 @@ def test_other_kind_of_result_needs_force(static_results, tmp_path):
         assert f.attrs["exercise"] == "static_equilibrium"
 
 
-def test_same_kind_is_replaced(static_results):
+def test_same_kind_is_replaced_only_with_force(static_results):
     tmp, results = static_results
-    result = invoke("run", str(tmp / "static90.yaml"))
+    assert_user_error(invoke("run", str(tmp / "static90.yaml")), "--force")
+    result = invoke("run", str(tmp / "static90.yaml"), "--force")
     assert result.exit_code == 0, result.output
 
 
