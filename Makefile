@@ -22,9 +22,9 @@ $(TEST_STAMP): pyproject.toml | $(BIN)/python
 venv: $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/kneesim run scenarios/nervous_leg.yaml -o results/nervous_leg.h5
+	$(BIN)/kneesim run scenarios/nervous_leg.yaml -o results/nervous_leg.h5 --force
 	$(BIN)/kneesim plot results/nervous_leg.h5 -o results/nervous_leg.png
-	$(BIN)/kneesim run scenarios/knee_extension.yaml -o results/knee_extension.h5
+	$(BIN)/kneesim run scenarios/knee_extension.yaml -o results/knee_extension.h5 --force
 	$(BIN)/kneesim plot results/knee_extension.h5 -o results/knee_extension.png
 
 test: $(TEST_STAMP)
