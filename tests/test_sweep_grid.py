@@ -161,3 +161,27 @@ def test_monotone_response_has_only_an_edge_maximum_and_nan_is_dropped():
     peaks = find_resonances(f, np.array([0.43, 0.42, np.nan, 0.41]))
     assert len(peaks) == 1 and peaks[0].at_edge and peaks[0].frequency_hz == 5.0
     assert find_resonances(f, np.array([0.5, 0.5005, 0.5, 0.5])) == []  # below prominence
+
+
+def test_paired_and_combined_conditions_resolve_into_the_grid():
+    sc = with_overrides(SweepScenario(), "cli", pairs=[("ACL", ["0.1,0.05"]), ("PCL", ["0"])],
+                        conditions=[{"ACL": 0.05, "MCL": 0.0}], frequencies_hz=[20.0],
+                        models="elastic")  # fmt: skip
+    grid = build_grid(sc, "cli")
+    labels = [c.label for c in grid.conditions]
+    assert labels == ["intact", "ACL 10%", "ACL 5%", "PCL torn", "ACL 5%, MCL torn"]
+    combined = dict(zip(FIBRE_NAMES, grid.conditions[-1].strengths, strict=True))
+    assert combined["ACLant"] == combined["ACLpos"] == 0.05
+    assert combined["MCLant"] == combined["MCLdeep"] == combined["MCLoblq"] == 0.0
+    assert combined["PCLant"] == combined["LCL"] == 1.0
+    assert len({c.hash for c in grid.conditions}) == len(labels)
+
+
+def test_a_parameter_setting_changes_every_case_hash():
+    """--set of a knee parameter gives other hashes, so --resume never reuses those cases."""
+    base = with_overrides(SweepScenario(), "cli", frequencies_hz=[20.0], models="elastic")
+    stiffer = with_overrides(SweepScenario(), "cli", frequencies_hz=[20.0], models="elastic",
+                             settings=[("contact.tibiofemoral.stiffness_n_per_m2", 8e7)])
+    assert stiffer.parameters.overrides == {"contact.tibiofemoral.stiffness_n_per_m2": 8e7}
+    a, b = build_grid(base, "cli"), build_grid(stiffer, "cli")
+    assert not {c.hash for c in a.cases} & {c.hash for c in b.cases}
