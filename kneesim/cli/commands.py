@@ -205,11 +205,17 @@ def _report_schema_errors(scenario: Path) -> None:
     except ValidationError as exc:
         errors += all_validation_errors(exc, str(scenario), lines)
     if errors:
-        for error in errors:
+        for error in sorted(errors, key=_line_number):
             err_console.print(red("error:", " " + one_line(error)), highlight=False)
         err_console.print(f"{scenario}: {len(errors)} error{'s' if len(errors) > 1 else ''}",
                           highlight=False)  # fmt: skip
         raise typer.Exit(EXIT_USAGE) from None
+
+
+def _line_number(error: KneesimUserError) -> int:
+    """The line an error names (errors without one, e.g. from --set, come last)."""
+    _, _, line = (error.source or "").rpartition(": line ")
+    return int(line) if line.isdigit() else sys.maxsize
 
 
 def _validate_run(scenario: Path) -> None:

@@ -143,3 +143,9 @@ def settings_for(path: Path, raw: Any) -> Any:
     except OSError:
         return raw
     return apply_settings(raw, settings, keys, str(path)) if same else raw
+
+
+def active_setting_keys() -> set[str]:
+    """Dotted keys the active command-line settings give (to report them without a line)."""
+    active = _ACTIVE.get()
+    return set() if active is None else {key for key, _ in active[1]}

@@ -9,7 +9,7 @@ from typing import Any
 from pydantic import ValidationError
 
 from kneesim.config.inputs import key_lines, load_yaml_file, read_text_file
-from kneesim.config.settings import settings_for
+from kneesim.config.settings import active_setting_keys, settings_for
 from kneesim.errors import KneesimUserError, excerpt
 
 #: "dotted.key: message" at the start of a cross-field check's message.
@@ -71,12 +71,15 @@ def all_validation_errors(
     """Every pydantic error as a user error ``file: line N: dotted.key: message``.
 
     ``lines`` maps key paths to lines (:func:`scenario_key_lines`); a key set from the
-    command line (not in the file) is reported without a line.
+    command line (not in the file) is reported without a line, as "(from --set)".
     """
     out = []
+    given = active_setting_keys()
     for err in exc.errors():
         key, msg = _key_and_message(err)
         line = line_of(lines or {}, key) if key != "(top level)" else None
+        if any(key == g or key.startswith(g + ".") for g in given):
+            line, msg = None, f"{msg} (from --set)"
         where = f"{source}: line {line}" if line is not None else source
         out.append(KneesimUserError(msg, source=where, key=key))
     return out
