@@ -56,17 +56,25 @@ def test_combined_conditions():
             parse_condition(bad)
 
 
-def test_the_sweep_grid_is_printed_and_validated_before_anything_runs(tmp_path):
-    # an existing non-kneesim output stops the command after the grid is printed
-    out = tmp_path / "notes.h5"
-    out.write_text("not a result")
+def test_the_resolved_grid_is_printed(tmp_path):
+    out = tmp_path / "grid.h5"
     result = invoke("sweep", "-l", "ACL", "-s", "0.1,0.05", "-l", "PCL", "-s", "0",
-                    "-c", "ACL=0.05,MCL=0", "-m", "elastic", "-f", "20", "-o", str(out))
-    assert result.exit_code == 2
+                    "-c", "ACL=0.05,MCL=0", "-m", "elastic", "-f", "20", "-o", str(out),
+                    "--dry-run")  # fmt: skip
+    assert result.exit_code == 0, result.output
     text = result.output
     assert "grid: 5 conditions x 1 models x 1 frequencies = 5 cases" in text
     assert "conditions: intact; ACL 10%; ACL 5%; PCL torn; ACL 5%, MCL torn" in text
-    assert out.read_text() == "not a result"  # never overwritten
+    assert not out.exists()  # nothing ran
+
+
+def test_an_existing_sweep_output_needs_resume_or_force(tmp_path):
+    out = tmp_path / "old.h5"
+    out.write_bytes(b"")
+    result = invoke("sweep", "-l", "ACL", "-s", "0", "-m", "elastic", "-f", "20",
+                    "-o", str(out))  # fmt: skip
+    assert result.exit_code == 2 and out.read_bytes() == b""
+    assert "Traceback" not in result.output
 
 
 @pytest.mark.parametrize("args, needle", [
@@ -155,6 +163,9 @@ def test_validate_reports_every_error_with_its_line(tmp_path):
     assert found == [("2", "excitation"), ("3", "knee.flexion_deg"), ("5", "solver.method"),
                      ("6", "solver.rtol")]  # fmt: skip
     assert "4 errors" in result.output
+    bad.write_text("exercise: drawer\nknee: {flexion_deg: 500}\n")
+    one = invoke("validate", str(bad)).output.strip().splitlines()
+    assert len(one) == 1 and "line 2: knee.flexion_deg" in one[0]
 
 
 def test_a_block_of_another_exercise_is_refused_by_run(tmp_path):

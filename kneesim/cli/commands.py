@@ -207,8 +207,8 @@ def _report_schema_errors(scenario: Path) -> None:
     if errors:
         for error in sorted(errors, key=_line_number):
             err_console.print(red("error:", " " + one_line(error)), highlight=False)
-        err_console.print(f"{scenario}: {len(errors)} error{'s' if len(errors) > 1 else ''}",
-                          highlight=False)  # fmt: skip
+        if len(errors) > 1:
+            err_console.print(f"{scenario}: {len(errors)} errors", highlight=False)
         raise typer.Exit(EXIT_USAGE) from None
 
 

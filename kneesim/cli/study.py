@@ -184,6 +184,7 @@ def _run_sweep_cli(scenario, source: str, output: Path | None, execution, resume
         if refuse_existing_output(out, "-o" if output else "output.path", force=force,
                                   resume=resume, can_resume=True):  # fmt: skip
             say_created(out.parent)
+        print_resolved_grid(scenario, source)
         with output_lock(out):  # SystemError: Ctrl-C inside a compiled serial case
             summary = run_interruptible(lambda: run_sweep(
                 scenario, source, output, execution=execution, resume=resume,
@@ -363,7 +364,7 @@ NoReferenceOpt = Annotated[bool, typer.Option(
 SWEEP_EPILOG = """\b
 Examples:
   kneesim sweep -l ACL -s 0.1,0.05 -l PCL -s 0.5,0 -f 5:40:5 -o results/acl_pcl.h5
-  kneesim sweep -c "ACL=0.05,MCL=0" -m viscoelastic -f 20,30
+  kneesim sweep -c "ACL=0.05,MCL=0" -m viscoelastic -f 20,30 --dry-run
   kneesim sweep --scenario scenarios/thesis/fig30_acl10_acl5_vs_intact.yaml --resume
   kneesim sweep -l ACL -s 0 --set contact.tibiofemoral.stiffness_n_per_m2=8e7 -f 20
 """
@@ -394,13 +395,15 @@ def sweep(
     force: Annotated[bool, typer.Option(
         "--force", help="replace an existing output file (and run above the work limit)")
     ] = False,
+    dry_run: Annotated[bool, typer.Option(
+        "--dry-run", help="print the resolved grid and exit without running")] = False,
 ) -> None:  # fmt: skip
     """Ligament-deficiency x ligament-model sweep: of the nervous-leg test over frequencies,
     or of the knee extension, passive flexion or a laxity test with --scenario.
 
     The grid is the intact knee (unless --no-reference), one condition per -l/-s strength
     and one per --condition, each under every ligament model; it is printed before the
-    sweep starts.
+    sweep starts (--dry-run: only printed).
     """
     from kneesim.study.sweep import ExecutionSettings
 
@@ -409,7 +412,9 @@ def sweep(
         sc, source = _grid_scenario(scenario, ligament, strength, frequencies, model,
                                     no_reference, histories, output, condition,
                                     setting, ctx)  # fmt: skip
-        print_resolved_grid(sc, source)
+        if dry_run:
+            print_resolved_grid(sc, source)
+            raise typer.Exit(0)
     except KneesimUserError as exc:
         fail_usage(exc)
     execution = ExecutionSettings(executor=executor, workers=workers, scheduler=scheduler)
