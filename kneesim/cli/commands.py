@@ -11,8 +11,18 @@ from typing import Annotated
 import typer
 import yaml
 
-from kneesim.cli.app import EXIT_FAILED, app, console, err_console, fail_usage, red
-from kneesim.errors import KneesimUserError
+from kneesim.cli.app import (
+    EXIT_FAILED,
+    EXIT_USAGE,
+    app,
+    console,
+    err_console,
+    fail_usage,
+    red,
+    refuse_existing_output,
+    say_created,
+)
+from kneesim.errors import KneesimUserError, one_line
 
 
 class ConsoleReporter:
@@ -64,14 +74,50 @@ class ConsoleReporter:
             self._progress.stop()
 
 
-@app.command()
+SetOption = Annotated[list[str] | None, typer.Option(
+    "--set", metavar="KEY=VALUE",
+    help="KEY=VALUE, repeatable: a dotted scenario key (knee.flexion_deg=80) or a "
+    "parameter of the knee (contact.tibiofemoral.stiffness_n_per_m2=8e7), validated like "
+    "the file")]
+
+
+def _settings(scenario: Path, texts: list[str] | None):
+    """The context in which reading ``scenario`` applies the ``--set`` values."""
+    from kneesim.config.settings import command_line_settings, parse_settings
+    from kneesim.study.schema import SweepScenario
+
+    return command_line_settings(scenario, parse_settings(texts), SweepScenario.model_fields)
+
+
+@app.command(epilog="""\b
+Examples:
+  kneesim run scenarios/nervous_leg.yaml -o results/nervous_leg.h5
+  kneesim run scenarios/nervous_leg.yaml --set excitation.frequencies_hz=20 --force
+  kneesim run scenarios/drawer.yaml --set contact.tibiofemoral.stiffness_n_per_m2=8e7 --force
+""")
 def run(
     scenario: Annotated[Path, typer.Argument(help="scenario YAML file")],
-    output: Annotated[Path | None, typer.Option("-o", "--output", help="HDF5 output")] = None,
+    output: Annotated[Path | None, typer.Option(
+        "-o", "--output", metavar="H5",
+        help="HDF5 output (default: the scenario's output.path)")] = None,
+    setting: SetOption = None,
     force: Annotated[bool, typer.Option(
-        "--force", help="replace an existing kneesim result of another kind")] = False,
+        "--force", help="replace an existing output file (and run above the work limit)")
+    ] = False,
 ) -> None:  # fmt: skip
-    """Run a scenario (a single run or a sweep) and write an HDF5 result."""
+    """Run a scenario (a single run or a sweep) and write an HDF5 result.
+
+    An existing output file is never replaced without --force.
+    """
+    try:
+        context = _settings(scenario, setting)
+    except KneesimUserError as exc:
+        fail_usage(exc)
+    with context:
+        _run(scenario, output, force)
+
+
+def _run(scenario: Path, output: Path | None, force: bool) -> None:
     from kneesim.cli.study import exit_if_sweep
     from kneesim.output.hdf5 import output_lock
     from kneesim.runner import run_scenario
@@ -82,6 +128,9 @@ def run(
     reporter = ConsoleReporter(sys.stderr.isatty())
     try:
         out = check_run_output(scenario, output, force)
+        new_folder = refuse_existing_output(out, "-o" if output else "output.path", force=force)
+        if new_folder:
+            say_created(out.parent)
         with output_lock(out):
             summary = run_interruptible(lambda: run_scenario(scenario, output, reporter), out)
     except KneesimUserError as exc:
@@ -103,17 +152,77 @@ def run(
         raise typer.Exit(EXIT_FAILED)
 
 
-@app.command()
-def validate(scenario: Annotated[Path, typer.Argument(help="scenario YAML file")]) -> None:
-    """Check a scenario (schema, ranges, parameter file) without running it."""
+@app.command(epilog="""\b
+Examples:
+  kneesim validate scenarios/drawer.yaml
+  kneesim validate scenarios/thesis/full_grid.yaml --set knee.flexion_deg=80
+""")
+def validate(
+    scenario: Annotated[Path, typer.Argument(help="scenario YAML file")],
+    setting: SetOption = None,
+) -> None:  # fmt: skip
+    """Check a scenario (schema, ranges, parameter file) without running it.
+
+    Every schema error of the file is listed, each with its line; exit code 2 if any.
+    """
+    from kneesim.study.schema import is_sweep_file
+
+    try:
+        context = _settings(scenario, setting)
+    except KneesimUserError as exc:
+        fail_usage(exc)
+    with context:
+        _report_schema_errors(scenario)
+        if is_sweep_file(scenario):
+            _validate_sweep(scenario)
+            return
+        _validate_run(scenario)
+
+
+def _report_schema_errors(scenario: Path) -> None:
+    """Every schema error of the file, one line each with its line number; exit 2 if any."""
+    from pydantic import ValidationError
+
+    from kneesim.config.scenario import misplaced_block_errors
+    from kneesim.config.yaml_io import (
+        all_validation_errors,
+        load_yaml_mapping,
+        scenario_key_lines,
+    )
+    from kneesim.exercises.registry import Scenario
+    from kneesim.study.schema import SweepScenario, is_sweep_mapping
+
+    try:
+        raw = load_yaml_mapping(scenario, "scenario")
+    except KneesimUserError as exc:
+        fail_usage(exc)
+    model = SweepScenario if is_sweep_mapping(raw) else Scenario
+    lines = scenario_key_lines(scenario)
+    errors = misplaced_block_errors(model, raw, str(scenario), lines)
+    misplaced = {k for k, _ in model.misplaced_blocks(raw)}
+    try:  # the blocks of other exercises are reported above; the rest is checked here
+        model.model_validate({k: v for k, v in raw.items() if k not in misplaced})
+    except ValidationError as exc:
+        errors += all_validation_errors(exc, str(scenario), lines)
+    if errors:
+        for error in sorted(errors, key=_line_number):
+            err_console.print(red("error:", " " + one_line(error)), highlight=False)
+        if len(errors) > 1:
+            err_console.print(f"{scenario}: {len(errors)} errors", highlight=False)
+        raise typer.Exit(EXIT_USAGE) from None
+
+
+def _line_number(error: KneesimUserError) -> int:
+    """The line an error names (errors without one, e.g. from --set, come last)."""
+    _, _, line = (error.source or "").rpartition(": line ")
+    return int(line) if line.isdigit() else sys.maxsize
+
+
+def _validate_run(scenario: Path) -> None:
     from kneesim.config.limits import check_work, estimate_work
     from kneesim.exercises.base import build_knee
     from kneesim.exercises.registry import get_exercise, load_scenario
-    from kneesim.study.schema import is_sweep_file
 
-    if is_sweep_file(scenario):
-        _validate_sweep(scenario)
-        return
     try:
         sc, _ = load_scenario(scenario)
         exercise = get_exercise(sc.exercise, str(scenario))
@@ -142,21 +251,33 @@ def _validate_sweep(scenario: Path) -> None:
                   highlight=False)  # fmt: skip
 
 
-@app.command()
+@app.command(epilog="""\b
+Examples:
+  kneesim schema > kneesim-scenario.schema.json
+  kneesim schema --sweep
+""")
 def schema(
     sweep: Annotated[bool, typer.Option("--sweep", help="the schema of sweep files")] = False,
 ) -> None:
-    """Print the JSON Schema of scenario files (run scenarios, or sweeps with --sweep)."""
-    from kneesim.exercises.registry import Scenario
-    from kneesim.study.schema import SweepScenario
+    """Print the JSON Schema of scenario files (run scenarios, or sweeps with --sweep).
 
-    print(json.dumps((SweepScenario if sweep else Scenario).model_json_schema(), indent=2))
+    The same schemas ship in the repository's schema/ folder for editors; a
+    "# yaml-language-server: $schema=..." first line in a scenario points an editor at one.
+    """
+    from kneesim.study.schema import json_schema_text
+
+    sys.stdout.write(json_schema_text(sweep=sweep))
 
 
-@app.command()
+@app.command(epilog="""\b
+Examples:
+  kneesim plot results/nervous_leg.h5
+  kneesim plot results/sweep.h5 -o results/figures/sweep.png
+""")
 def plot(
     result: Annotated[Path, typer.Argument(help="HDF5 result file")],
-    output: Annotated[Path | None, typer.Option("-o", "--output", help="PNG path")] = None,
+    output: Annotated[Path | None, typer.Option("-o", "--output", metavar="PNG",
+    help="PNG path")] = None,
 ) -> None:
     """Plot a result file (time response, frequency response, drawer test) as PNG."""
     from kneesim.output.result_files import reading_result
@@ -173,7 +294,10 @@ def plot(
         console.print(f"wrote {p}", highlight=False)
 
 
-@app.command("parameter-sets")
+@app.command("parameter-sets", epilog="""\b
+Example:
+  kneesim parameter-sets
+""")
 def parameter_sets() -> None:
     """List the shipped parameter sets (a scenario picks one with parameters.set: NAME)."""
     from kneesim.parameters import describe_parameter_sets
@@ -182,17 +306,24 @@ def parameter_sets() -> None:
         console.print(f"{name}{' (default)' if default else ''}: {description}", highlight=False)
 
 
-@app.command()
+@app.command(epilog="""\b
+Examples:
+  kneesim check --static-only
+  kneesim check --set granados2015_table5 -f 10:40:5 -o results/check.md
+""")
 def check(
     parameter_set: Annotated[str | None, typer.Option(
-        "--set", help="shipped parameter set to check (default: the default set)")] = None,
+        "--set", metavar="NAME",
+        help="shipped parameter set to check (default: the default set)")] = None,
     parameters: Annotated[Path | None, typer.Option(
-        "--parameters", help="parameter-set YAML file to check instead of a shipped set")] = None,
+        "--parameters", metavar="YAML",
+        help="parameter-set YAML file to check instead of a shipped set")] = None,
     output: Annotated[Path, typer.Option(
-        "-o", "--output", help="report file: .json, .md (Markdown table) or .csv")
+        "-o", "--output", metavar="FILE", help="report file: .json, .md (Markdown table) or .csv")
     ] = Path("results/check.json"),
     frequencies: Annotated[str | None, typer.Option(
-        "--frequencies", "-f", help="nervous-leg grid [Hz]: comma list or start:stop:step "
+        "--frequencies", "-f", metavar="HZ",
+        help="nervous-leg grid [Hz]: comma list or start:stop:step "
         "(default 5:40:1)")] = None,
     static_only: Annotated[bool, typer.Option(
         "--static-only", help="only the static targets P1-P4 and C1 (seconds, not minutes)")
@@ -251,7 +382,11 @@ def _print_check(report) -> None:
     console.print(table)
 
 
-@app.command("fit-viscoelastic")
+@app.command("fit-viscoelastic", epilog="""\b
+Examples:
+  kneesim fit-viscoelastic curves.csv --reference-rate 0.01
+  kneesim fit-viscoelastic acl_curves.csv --split ACL --fibre-forces results/drawer.h5
+""")
 def fit_viscoelastic(
     curves: Annotated[Path, typer.Argument(help="multi-rate curves CSV")],
     reference_rate: Annotated[

@@ -36,6 +36,7 @@ EXERCISES: dict[str, Exercise] = {e.name: e for e in (
 Scenario: type[ScenarioBase] = compose_scenario(
     tuple(EXERCISES), next(iter(EXERCISES)),
     [(b.key, b.model, b.description) for e in EXERCISES.values() for b in e.blocks],
+    owners={b.key: e.name for e in EXERCISES.values() for b in e.blocks},
 )
 
 
@@ -56,4 +57,4 @@ def sweepable() -> tuple[str, ...]:
 def load_scenario(path: Path) -> tuple[ScenarioBase, dict[str, Any]]:
     """Read and validate a scenario file; returns the model and the raw mapping."""
     raw = load_yaml_mapping(Path(path), "scenario")
-    return validate_scenario(Scenario, raw, str(path)), raw
+    return validate_scenario(Scenario, raw, str(path), relative_to=Path(path).parent), raw
