@@ -17,4 +17,4 @@ drawer:
   standing: reference               # reference: frames coincident (Table 5 pose);
                                     #   equilibrium: relaxed at zero displacement
 output:
-  path: results/drawer.h5
+  path: ../results/drawer.h5

@@ -39,4 +39,4 @@ knee_extension:
   smoothing: true                   # also store robust LOESS (span 0.3, as MATLAB rloess)
   smoothing_span: 0.3
 output:
-  path: results/knee_extension.h5
+  path: ../results/knee_extension.h5

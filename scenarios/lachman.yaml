@@ -13,4 +13,4 @@ laxity:
   steps: 14                         # equal force steps [-]
   compressive_load_n: 15            # keeps the joint closed [N]
 output:
-  path: results/lachman.h5
+  path: ../results/lachman.h5

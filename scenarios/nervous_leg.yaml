@@ -22,5 +22,5 @@ solver:
   method: auto                      # dopri5; rosenbrock23 for stiff knees (granados2015_table5)
   max_step_s: 1.0e-3
 output:
-  path: results/nervous_leg.h5
+  path: ../results/nervous_leg.h5
   save_histories: true

@@ -15,4 +15,4 @@ passive_flexion:
   compressive_load_n: 15            # along the tibial long axis [N] (protocol: 10-20 N)
   gravity: false                    # tibial weight (femur vertical) on or off
 output:
-  path: results/passive_flexion.h5
+  path: ../results/passive_flexion.h5

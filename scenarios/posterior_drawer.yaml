@@ -13,4 +13,4 @@ laxity:
   steps: 14
   compressive_load_n: 15
 output:
-  path: results/posterior_drawer.h5
+  path: ../results/posterior_drawer.h5

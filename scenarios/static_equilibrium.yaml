@@ -5,4 +5,4 @@ description: default knee at 90 degrees flexion; the ankle reaction should be 78
 knee:
   flexion_deg: 90
 output:
-  path: results/static_equilibrium.h5
+  path: ../results/static_equilibrium.h5

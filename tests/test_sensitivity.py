@@ -289,3 +289,12 @@ def test_dask_executor_gives_the_serial_results(tmp_path):
         serial = run_sample_task(task)
         s, j = divmod(task.index, n_c)
         assert np.array_equal(serial.relative_amplitude, data.relative_amplitude[s, j])
+
+
+def test_the_study_output_path_is_relative_to_the_scenario_file():
+    from kneesim.study.sensitivity import load_study, study_output_path
+
+    study = load_study(TINY)
+    assert study_output_path(study, str(TINY)) == TINY.parent / "results/sensitivity_tiny.h5"
+    assert study_output_path(study, str(TINY), "validation") == (
+        TINY.parent / "results/sensitivity_tiny_val.h5")

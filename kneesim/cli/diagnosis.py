@@ -66,10 +66,9 @@ def _check_output(out: Path, resume: bool, force: bool) -> None:
 def _run(study, source, output, execution, resume, force, role):
     from kneesim.output.hdf5 import output_lock
     from kneesim.study.interrupts import Interrupted, run_interruptible
-    from kneesim.study.sensitivity import run_study
+    from kneesim.study.sensitivity import run_study, study_output_path
 
-    out = Path(output) if output is not None else Path(
-        study.spec.validation.output if role == "validation" else study.sweep.output.path)
+    out = Path(output) if output is not None else study_output_path(study, source, role)
     reporter = SweepConsoleReporter(sys.stderr.isatty())
     try:
         _check_output(out, resume, force)
@@ -180,13 +179,13 @@ def sensitivity(
 
 def _model_from(scenario: Path | None, results: Path | None):
     from kneesim.study.diagnose import load_model
-    from kneesim.study.sensitivity import load_study
+    from kneesim.study.sensitivity import load_study, study_output_path
 
     if results is None:
         if scenario is None:
             raise KneesimUserError("give --scenario (the sensitivity study) or --results (its "
                                    "HDF5 file)", key="--scenario")  # fmt: skip
-        results = Path(load_study(scenario).sweep.output.path)
+        results = study_output_path(load_study(scenario), str(scenario))
     return load_model(results), results
 
 
@@ -274,7 +273,12 @@ def validate_diagnosis(
     from kneesim.output.sensitivity_results import read_sensitivity, write_validation
     from kneesim.study.diagnose import load_model, validate
     from kneesim.study.running import ExecutionSettings
-    from kneesim.study.sensitivity import SensitivitySpec, SensitivityStudy, load_study
+    from kneesim.study.sensitivity import (
+        SensitivitySpec,
+        SensitivityStudy,
+        load_study,
+        study_output_path,
+    )
 
     try:
         if scenario is None:
@@ -294,7 +298,7 @@ def validate_diagnosis(
                 raise KneesimUserError("noise levels must lie in (0, 1)", key="--noise")
         spec = SensitivitySpec.model_validate({**study.spec.model_dump(), "validation": val})
         study = SensitivityStudy(study.sweep, spec, study.raw)
-        training = results or Path(study.sweep.output.path)
+        training = results or study_output_path(study, source)
         model = load_model(training)
     except KneesimUserError as exc:
         fail_usage(exc)

@@ -324,6 +324,14 @@ class StudySummary:
     failures: list[tuple[str, str]]
 
 
+def study_output_path(study: SensitivityStudy, source: str, role: str = "training") -> Path:
+    """The HDF5 file the study names for ``role`` ("training" or "validation"), relative to
+    the scenario file ``source`` as every path a scenario names."""
+    named = Path(study.spec.validation.output if role == "validation"
+                 else study.sweep.output.path)  # fmt: skip
+    return named if named.is_absolute() else Path(source).parent / named
+
+
 def run_study(study: SensitivityStudy, source: str, output: Path | None = None, *,
               execution: ExecutionSettings | None = None, resume: bool = False,
               reporter: SweepReporter | None = None, role: str = "training") -> StudySummary:
@@ -334,10 +342,7 @@ def run_study(study: SensitivityStudy, source: str, output: Path | None = None, 
     reporter = reporter or SilentSweepReporter()
     execution = execution or ExecutionSettings()
     plan = plan_study(study, source, role)
-    if output is None:
-        output = Path(study.spec.validation.output if role == "validation"
-                      else study.sweep.output.path)  # fmt: skip
-    out = Path(output)
+    out = Path(output) if output is not None else study_output_path(study, source, role)
     previous: dict[str, SampleRecord] = {}
     if resume and out.exists():
         if not is_sensitivity_file(out):

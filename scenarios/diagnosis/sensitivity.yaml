@@ -20,7 +20,7 @@ solver:
   method: auto
   max_step_s: 1.0e-3
 output:
-  path: results/sensitivity.h5
+  path: ../../results/sensitivity.h5
 sweep:
   models: [viscoelastic]
   reference: true
@@ -34,4 +34,4 @@ sensitivity:
   samples: 24
   sampling: sobol
   seed: 0
-  validation: {samples: 6, seed: 1, noise: [0.02, 0.05], output: results/sensitivity_validation.h5}
+  validation: {samples: 6, seed: 1, noise: [0.02, 0.05], output: ../../results/sensitivity_validation.h5}

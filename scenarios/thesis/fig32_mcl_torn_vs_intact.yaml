@@ -12,7 +12,7 @@ knee:
 steady_state:
   max_duration_s: 4.0          # undamped elastic cases stop here (flagged not steady)
 output:
-  path: results/thesis/fig32_mcl_torn_vs_intact.h5
+  path: ../../results/thesis/fig32_mcl_torn_vs_intact.h5
   save_histories: false         # --save-histories (or true here) keeps full time histories
 sweep:
   reference: true
