@@ -1,9 +1,11 @@
 """kneesim benchmarks (``make bench``): medians of repeated runs, printed and saved as JSON.
 
-Measured on the default knee, each integrator at its default tolerances. Targets: the
-right-hand side < 30 us per evaluation; a 1-s viscoelastic nervous-leg simulation at 40 Hz
-< 0.3 s of wall time after compilation; a full knee extension (90 to 0 deg) < 10 s of wall
-time. Timings are reported, never asserted (docs/speed.md has the figures).
+Measured on the default knee, each integrator at its default tolerances: the right-hand
+side, 1 s of the nervous leg at 40 Hz, the knee extension, first use with and without a
+numba cache, the side-by-side comparison with scipy's ``solve_ivp`` on the same compiled
+right-hand side (``benchmarks/side_by_side.py``) and the full thesis grid on 2 workers
+(``benchmarks/bench_sweep.py``, in a subprocess). The end of the output compares the
+figures with the speed targets (docs/speed.md). Timings are reported, never asserted.
 """
 
 from __future__ import annotations
@@ -35,9 +37,20 @@ from kneesim.model.kernel import curve_overlap, rhs_into
 from kneesim.model.knee import build_knee_model, resolve_strengths
 from kneesim.parameters import load_parameter_set
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from side_by_side import print_rows, side_by_side  # noqa: E402
+
 REPEATS = 5
 RHS_CALLS = 20_000
 OUT = Path(__file__).resolve().parent.parent / "results" / "benchmarks.json"
+BENCH_SWEEP = Path(__file__).resolve().parent / "bench_sweep.py"
+#: The speed targets: (figure, target, unit); a ratio target is a minimum, the others maxima.
+TARGETS = (
+    ("sweep_192_cases_2_workers_s", 5.0, "s"),
+    ("sim_1s_40Hz_viscoelastic_fastest_s", 0.030, "s"),
+    ("scipy_fastest_over_kneesim_fastest", 10.0, "x (at least)"),
+    ("first_use_without_cache_s", 15.0, "s"),
+)
 
 COMPILE_SNIPPET = """
 import time; t0 = time.perf_counter()
@@ -162,12 +175,45 @@ def main() -> None:
                         SolverOptions(rtol=rtol, atol=atol, method=method))  # fmt: skip
         figures[f"steps_1s_40Hz_viscoelastic_{method}"] = seg.n_accepted
 
+    figures["sim_1s_40Hz_viscoelastic_fastest_s"] = min(
+        figures[f"sim_1s_40Hz_viscoelastic_{m}_s"] for m in ("rosenbrock23", "dopri5"))
+    rows = side_by_side()
+    print_rows(rows)
+    for r in rows:
+        figures[f"side_by_side_{r['library']}_{r['method']}_s"] = r["wall_s"]
+        figures[f"side_by_side_{r['library']}_{r['method']}_n_rhs"] = r["n_rhs"]
+        figures[f"side_by_side_{r['library']}_{r['method']}_error"] = r["error"]
+    figures["scipy_fastest_over_kneesim_fastest"] = min(
+        r["ratio_to_kneesim_fastest"] for r in rows if r["library"] == "scipy")
+    figures.update(sweep_figures())
+
     OUT.parent.mkdir(exist_ok=True)
     OUT.write_text(json.dumps(figures, indent=1) + "\n")
     width = max(map(len, figures))
     for key, value in figures.items():
         print(f"{key:<{width}}  {value:10.4g}")
+    print("targets:")
+    for key, target, unit in TARGETS:
+        value = figures[key]
+        met = value >= target if unit.startswith("x") else value <= target
+        print(f"  {key:<{width}}  {value:10.4g}  target {target:g} {unit}: "
+              f"{'met' if met else 'missed'}")  # fmt: skip
     print(f"(saved to {OUT})")
+
+
+def sweep_figures() -> dict[str, float]:
+    """The full thesis grid on 2 workers (run twice: the first run may compile)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        for attempt in range(2):
+            out = subprocess.run([sys.executable, str(BENCH_SWEEP), "-o",
+                                  str(Path(tmp) / f"grid_{attempt}.h5")],
+                                 check=True, capture_output=True, text=True)  # fmt: skip
+    report = json.loads(out.stdout.strip().splitlines()[-1])
+    return {"sweep_192_cases_2_workers_s": report["wall_time_s"],
+            "sweep_sum_case_wall_time_s": report["sum_case_wall_time_s"],
+            "sweep_elastic_case_time_s": report["sum_case_wall_time_elastic_s"],
+            "sweep_viscoelastic_case_time_s": report["sum_case_wall_time_viscoelastic_s"],
+            "sweep_not_steady": report["not_steady"]}  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -40,6 +40,15 @@ TABLE6_AMPLITUDE_CONSTANT_M_HZ2 = 0.625
 #: amplitude.
 UNDRIVEN_FREQUENCY_HZ = 1.0
 
+#: Periods after the ramp over which an undamped case (elastic ligaments, undamped contact)
+#: is measured [-]. Without damping the free oscillation started by the ramp never decays,
+#: so the period amplitudes beat and no steady state exists; such a case is run for this
+#: fixed window, as a fixed-duration simulation would be, its relative amplitude taken from
+#: the window's last period, and it is flagged not steady. Ten periods cover several beats
+#: of the free response at the 5-40 Hz excitation; the choice is kneesim's (the thesis does
+#: not state its simulated duration).
+UNDAMPED_WINDOW_PERIODS = 10
+
 
 def table6_amplitude_m(frequency_hz: float) -> float:
     """Ankle amplitude of thesis Table 6, ``A = 0.625 / f^2`` [m]."""
@@ -58,6 +67,7 @@ class NervousLegSettings:
     steady_consecutive: int = 3
     min_periods: int = 6
     max_duration_s: float = 4.0
+    undamped_window_periods: int = UNDAMPED_WINDOW_PERIODS
 
 
 @dataclass
@@ -109,7 +119,12 @@ def run_nervous_leg(
     options: SolverOptions,
     progress: Callable[[float, float], None] | None = None,
 ) -> NervousLegResult:
-    """Integrate period by period until the steady state or ``max_duration_s``."""
+    """Integrate period by period until the steady state or ``max_duration_s``.
+
+    An undamped model (:func:`is_undamped`) stops after the ramp and
+    ``settings.undamped_window_periods`` more periods (:data:`UNDAMPED_WINDOW_PERIODS`) if it
+    has not settled before, flagged not steady.
+    """
     start = time.perf_counter()
     period = 1.0 / settings.frequency_hz
     omega = 2 * np.pi * settings.frequency_hz
@@ -120,13 +135,18 @@ def run_nervous_leg(
     tracker = SteadyStateTracker.start(settings.steady_rtol, settings.steady_consecutive)
     ramp_periods = int(np.ceil(settings.ramp_periods))
     max_periods = max(int(np.floor(settings.max_duration_s / period)), ramp_periods + 1)
+    undamped = is_undamped(model)
+    if undamped:
+        max_periods = min(max_periods, ramp_periods + settings.undamped_window_periods)
     times, states = [np.zeros(1)], [y[None, :]]
     stats = {"n_rhs": 0, "n_accepted": 0, "n_rejected": 0}
-    status, message, t = "ok", "", 0.0
+    status, message, t, h = "ok", "", 0.0, 0.0
     for p in range(max_periods):
         t_eval = (p + np.arange(1, n + 1) / n) * period
         steps_left = options.max_steps - stats["n_accepted"] - stats["n_rejected"]
-        seg = integrate(model.data, scratch, t, y, t_eval, replace(options, max_steps=steps_left))
+        seg = integrate(model.data, scratch, t, y, t_eval, replace(options, max_steps=steps_left),
+                        first_step=h)  # fmt: skip
+        h = seg.h_next
         for key in stats:
             stats[key] += getattr(seg, key)
         times.append(t_eval[: seg.n_filled])
@@ -156,7 +176,12 @@ def run_nervous_leg(
         rel = tracker.amplitudes[-1] / settings.amplitude_m
         h_amp, h_phase = first_harmonic(time_s[last], femur_y - femur_y.mean(), omega)
         h_rel, phase = h_amp / settings.amplitude_m, h_phase
-    if status == "ok" and not tracker.reached:
+    if status == "ok" and not tracker.reached and undamped:
+        message = (
+            f"undamped: no steady state; measured over the fixed window of "
+            f"{settings.undamped_window_periods} periods after the ramp (t = {t:.4g} s)"
+        )
+    elif status == "ok" and not tracker.reached:
         message = (
             f"steady state not reached within {settings.max_duration_s} s "
             f"(last change {_last_change(tracker):.2e} > {settings.steady_rtol})"
@@ -169,6 +194,12 @@ def run_nervous_leg(
         relative_amplitude=rel, harmonic_relative_amplitude=h_rel, harmonic_phase_rad=phase,
         status=status, message=message, t_reached_s=t, stats=stats,
     )  # fmt: skip
+
+
+def is_undamped(model: AssembledModel) -> bool:
+    """Whether nothing in ``model`` dissipates: no viscoelastic fibre, no contact damping."""
+    d = model.data
+    return not (np.any(d.fibre_visco[:, 0] > 0.0) or np.any(d.contact_law[:, 1] > 0.0))
 
 
 def _last_change(tracker: SteadyStateTracker) -> float:

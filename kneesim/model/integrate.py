@@ -27,8 +27,9 @@ FD_TIME_FLOOR_S = 1e-3
 
 
 @numba.njit(cache=True)
-def _start(samples, t0, y0, t_eval, h_max):
-    """Common start of both loops: copy of y0, samples at or before t0, first trial step."""
+def _start(samples, t0, y0, t_eval, h_max, first_step):
+    """Common start of both loops: copy of y0, samples at or before t0, first trial step
+    (``first_step`` if positive, e.g. the step an earlier segment ended with)."""
     y = y0.copy()
     filled = 0
     while filled < len(t_eval) and t_eval[filled] <= t0:
@@ -36,15 +37,21 @@ def _start(samples, t0, y0, t_eval, h_max):
         filled += 1
     span = t_eval[-1] - t0
     h = min(h_max, INITIAL_STEP_FRACTION * span) if span > 0 else 0.0
+    if first_step > 0.0:
+        h = min(h_max, first_step)
     return y, t0, t_eval[-1], filled, h
 
 
 @numba.njit(cache=True)
-def integrate_samples(data, scratch, t0, y0, t_eval, rtol, atol, h_max, max_steps):
+def integrate_samples(data, scratch, t0, y0, t_eval, rtol, atol, h_max, max_steps,
+                      first_step=0.0):
     """Integrate from ``t0`` and return the states at ``t_eval`` (increasing, >= t0).
 
-    Returns ``(samples, n_filled, t_reached, y_reached, status, n_rhs, n_accepted, n_rejected)``.
-    On failure ``samples[:n_filled]`` holds what was reached.
+    Returns ``(samples, n_filled, t_reached, y_reached, status, n_rhs, n_accepted, n_rejected,
+    h_next)``. On failure ``samples[:n_filled]`` holds what was reached, ``t_reached`` and
+    ``y_reached`` the last finite state. A non-finite derivative at a reached state stops
+    at once (``STATUS_RHS_NOT_FINITE``); a non-finite trial state is a rejected step, and
+    ``STATUS_NOT_FINITE`` once the step has shrunk to the resolution of ``t``.
     """
     n = len(y0)
     samples = np.full((len(t_eval), n), np.nan)
@@ -52,11 +59,13 @@ def integrate_samples(data, scratch, t0, y0, t_eval, rtol, atol, h_max, max_step
     k5, k6, k7 = np.empty(n), np.empty(n), np.empty(n)
     ytmp, y1, err = np.empty(n), np.empty(n), np.empty(n)
     rcont = np.empty((5, n))
-    y, t, t_end, filled, h = _start(samples, t0, y0, t_eval, h_max)
+    y, t, t_end, filled, h = _start(samples, t0, y0, t_eval, h_max, first_step)
     rhs_into(data, scratch, t, y, k1)
     n_rhs, n_acc, n_rej = 1, 0, 0
     status = dp.STATUS_SUCCESS
-    while filled < len(t_eval):
+    if not dp.all_finite(k1):
+        status = dp.STATUS_RHS_NOT_FINITE
+    while filled < len(t_eval) and status == dp.STATUS_SUCCESS:
         status = dp.step_guard(n_acc + n_rej, max_steps, h, t, MIN_RELATIVE_STEP)
         if status != dp.STATUS_SUCCESS:
             break
@@ -111,7 +120,7 @@ def integrate_samples(data, scratch, t0, y0, t_eval, rtol, atol, h_max, max_step
         y[:] = y1
         k1[:] = k7
         h *= dp.step_factor(e)
-    return samples, filled, t, y, status, n_rhs, n_acc, n_rej
+    return samples, filled, t, y, status, n_rhs, n_acc, n_rej, h
 
 
 @numba.njit(cache=True)
@@ -142,8 +151,9 @@ def _jacobian(data, scratch, t, y, f0, contact0, jac, dfdt, work, fwork):
 
 
 @numba.njit(cache=True)
-def integrate_samples_stiff(data, scratch, t0, y0, t_eval, rtol, atol, h_max, max_steps):
-    """Rosenbrock 2(3) twin of :func:`integrate_samples` (same inputs and outputs)."""
+def integrate_samples_stiff(data, scratch, t0, y0, t_eval, rtol, atol, h_max, max_steps,
+                            first_step=0.0):
+    """Rosenbrock 2(3) twin of :func:`integrate_samples` (same inputs, outputs and statuses)."""
     n = len(y0)
     samples = np.full((len(t_eval), n), np.nan)
     f0, f1, f2 = np.empty(n), np.empty(n), np.empty(n)
@@ -151,14 +161,19 @@ def integrate_samples_stiff(data, scratch, t0, y0, t_eval, rtol, atol, h_max, ma
     y1, err, work, fwork, dfdt = np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n)
     jac, w = np.empty((n, n)), np.empty((n, n))
     pivots = np.empty(n, dtype=np.int64)
-    y, t, t_end, filled, h = _start(samples, t0, y0, t_eval, h_max)
+    y, t, t_end, filled, h = _start(samples, t0, y0, t_eval, h_max, first_step)
     rhs_into(data, scratch, t, y, f0)
     contact0 = scratch.contact_wrench.copy()  # contact wrench of f0
     n_rhs, n_acc, n_rej = 1, 0, 0
     status = dp.STATUS_SUCCESS
+    if not dp.all_finite(f0):
+        status = dp.STATUS_RHS_NOT_FINITE
     need_jacobian = True
-    while filled < len(t_eval):
+    last_not_finite = False
+    while filled < len(t_eval) and status == dp.STATUS_SUCCESS:
         status = dp.step_guard(n_acc + n_rej, max_steps, h, t, MIN_RELATIVE_STEP)
+        if status == dp.STATUS_STEP_TOO_SMALL and last_not_finite:
+            status = dp.STATUS_NOT_FINITE
         if status != dp.STATUS_SUCCESS:
             break
         h = min(h, h_max, t_end - t)
@@ -196,6 +211,7 @@ def integrate_samples_stiff(data, scratch, t0, y0, t_eval, rtol, atol, h_max, ma
             if not np.isfinite(y1[i]) or not np.isfinite(err[i]):
                 finite = False
         e = dp.error_norm(err, y, y1, rtol, atol) if finite else np.inf
+        last_not_finite = not finite
         if e > 1.0:
             n_rej += 1
             h *= max(dp.FAC_MIN, dp.SAFETY * e ** (-rb.ERROR_EXPONENT)) if finite else dp.FAC_MIN
@@ -212,7 +228,7 @@ def integrate_samples_stiff(data, scratch, t0, y0, t_eval, rtol, atol, h_max, ma
         need_jacobian = True
         fac = dp.FAC_MAX if e == 0.0 else min(dp.FAC_MAX, dp.SAFETY * e ** (-rb.ERROR_EXPONENT))
         h *= max(dp.FAC_MIN, fac)
-    return samples, filled, t, y, status, n_rhs, n_acc, n_rej
+    return samples, filled, t, y, status, n_rhs, n_acc, n_rej, h
 
 
 @dataclass(frozen=True)
@@ -241,6 +257,7 @@ class Segment:
     n_rhs: int
     n_accepted: int
     n_rejected: int
+    h_next: float  # step size [s] the integrator would have tried next
 
     @property
     def ok(self) -> bool:
@@ -253,14 +270,18 @@ class Segment:
 
 def integrate(
     data: KernelData, scratch: Scratch, t0: float, y0: np.ndarray, t_eval: np.ndarray,
-    options: SolverOptions,
+    options: SolverOptions, first_step: float = 0.0,
 ) -> Segment:  # fmt: skip
-    """Python entry point of the compiled integrators (``options.method`` picks one)."""
+    """Python entry point of the compiled integrators (``options.method`` picks one).
+
+    ``first_step`` [s], if positive, is the first trial step (pass ``h_next`` of the
+    previous segment to continue a trajectory without a fresh start-up of the step size).
+    """
     if options.method not in INTEGRATORS:
         raise ValueError(f"unknown integrator {options.method!r}; use one of {list(INTEGRATORS)}")
     out = INTEGRATORS[options.method](
         data, scratch, float(t0), np.ascontiguousarray(y0, dtype=float),
         np.ascontiguousarray(t_eval, dtype=float), options.rtol, options.atol,
-        options.max_step_s, options.max_steps,
+        options.max_step_s, options.max_steps, float(first_step),
     )  # fmt: skip
     return Segment(*out)

@@ -5,7 +5,9 @@ Prince (1980), "A family of embedded Runge-Kutta formulae", J. Comput. Appl. Mat
 with the 4th-order dense output of Hairer, Norsett and Wanner, *Solving Ordinary
 Differential Equations I* (2nd ed., 1993), section II.6. Step control: the standard
 ``h_new = h * clip(0.9 err^(-1/5), 0.2, 10)`` with ``err`` the RMS of the scaled error
-``e / (atol + rtol max(|y_n|, |y_n+1|))``.
+``e / (atol + rtol max(|y_n|, |y_n+1|))``. (The PI controller of Hairer's code DOPRI5,
+tried on the default knee, cut the rejected steps by a third but took as many more
+accepted ones: docs/speed.md.)
 
 The stepping loop that calls a concrete right-hand side lives with the model
 (``kneesim.model.integrate``), because numba compiles and caches a loop only when the
@@ -36,12 +38,17 @@ SAFETY = 0.9  # step-size safety factor (Hairer et al. 1993, II.4)
 FAC_MIN, FAC_MAX = 0.2, 10.0  # bounds of the step-size change per step
 ERROR_EXPONENT = 0.2  # 1 / (order of the lower embedded formula + 1)
 
-STATUS_SUCCESS, STATUS_MAX_STEPS, STATUS_STEP_TOO_SMALL, STATUS_NOT_FINITE = 0, 1, 2, 3
+STATUS_SUCCESS, STATUS_MAX_STEPS, STATUS_STEP_TOO_SMALL = 0, 1, 2
+STATUS_NOT_FINITE, STATUS_RHS_NOT_FINITE = 3, 4
 STATUS_MESSAGES = {
     STATUS_SUCCESS: "reached the end of the interval",
     STATUS_MAX_STEPS: "too many steps (raise solver.max_steps or check the model)",
     STATUS_STEP_TOO_SMALL: "step size fell below the floating-point resolution of t",
-    STATUS_NOT_FINITE: "the state became NaN or infinite",
+    STATUS_NOT_FINITE: "the next state was NaN or infinite at every step size down to the "
+    "floating-point resolution of t (a force became non-finite just ahead; check the "
+    "parameters)",
+    STATUS_RHS_NOT_FINITE: "the right-hand side (accelerations) is NaN or infinite at the "
+    "reached state (a force law or the geometry gave no finite value; check the parameters)",
 }
 
 
@@ -71,6 +78,15 @@ def step_factor(err):
     if err == 0.0:
         return FAC_MAX
     return min(FAC_MAX, max(FAC_MIN, SAFETY * err ** (-ERROR_EXPONENT)))
+
+
+@numba.njit(cache=True)
+def all_finite(x):
+    """Whether every entry of ``x`` is finite."""
+    for i in range(len(x)):
+        if not np.isfinite(x[i]):
+            return False
+    return True
 
 
 @numba.njit(cache=True)
