@@ -122,8 +122,8 @@ def run_nervous_leg(
     """Integrate period by period until the steady state or ``max_duration_s``.
 
     An undamped model (:func:`is_undamped`) stops after the ramp and
-    ``settings.undamped_window_periods`` more periods (:data:`UNDAMPED_WINDOW_PERIODS`) if it
-    has not settled before, flagged not steady.
+    ``settings.undamped_window_periods`` more periods (:data:`UNDAMPED_WINDOW_PERIODS`), or
+    after ``min_periods`` if more, unless it has settled before; it is flagged not steady.
     """
     start = time.perf_counter()
     period = 1.0 / settings.frequency_hz
@@ -136,8 +136,9 @@ def run_nervous_leg(
     ramp_periods = int(np.ceil(settings.ramp_periods))
     max_periods = max(int(np.floor(settings.max_duration_s / period)), ramp_periods + 1)
     undamped = is_undamped(model)
-    if undamped:
-        max_periods = min(max_periods, ramp_periods + settings.undamped_window_periods)
+    if undamped:  # the window, or min_periods if more
+        window = max(ramp_periods + settings.undamped_window_periods, settings.min_periods)
+        max_periods = min(max_periods, window)
     times, states = [np.zeros(1)], [y[None, :]]
     stats = {"n_rhs": 0, "n_accepted": 0, "n_rejected": 0}
     status, message, t, h = "ok", "", 0.0, 0.0
@@ -179,7 +180,7 @@ def run_nervous_leg(
     if status == "ok" and not tracker.reached and undamped:
         message = (
             f"undamped: no steady state; measured over the fixed window of "
-            f"{settings.undamped_window_periods} periods after the ramp (t = {t:.4g} s)"
+            f"{max_periods - ramp_periods} periods after the ramp (t = {t:.4g} s)"
         )
     elif status == "ok" and not tracker.reached:
         message = (
