@@ -202,12 +202,10 @@ def main() -> None:
 
 
 def sweep_figures() -> dict[str, float]:
-    """The full thesis grid on 2 workers (run twice: the first run may compile)."""
+    """The full thesis grid on 2 workers, with the cache the runs above have filled."""
     with tempfile.TemporaryDirectory() as tmp:
-        for attempt in range(2):
-            out = subprocess.run([sys.executable, str(BENCH_SWEEP), "-o",
-                                  str(Path(tmp) / f"grid_{attempt}.h5")],
-                                 check=True, capture_output=True, text=True)  # fmt: skip
+        out = subprocess.run([sys.executable, str(BENCH_SWEEP), "-o", str(Path(tmp) / "grid.h5")],
+                             check=True, capture_output=True, text=True)  # fmt: skip
     report = json.loads(out.stdout.strip().splitlines()[-1])
     return {"sweep_192_cases_2_workers_s": report["wall_time_s"],
             "sweep_sum_case_wall_time_s": report["sum_case_wall_time_s"],
