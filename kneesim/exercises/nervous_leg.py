@@ -141,13 +141,11 @@ def run_nervous_leg(
         max_periods = min(max_periods, window)
     times, states = [np.zeros(1)], [y[None, :]]
     stats = {"n_rhs": 0, "n_accepted": 0, "n_rejected": 0}
-    status, message, t, h = "ok", "", 0.0, 0.0
+    status, message, t = "ok", "", 0.0
     for p in range(max_periods):
         t_eval = (p + np.arange(1, n + 1) / n) * period
         steps_left = options.max_steps - stats["n_accepted"] - stats["n_rejected"]
-        seg = integrate(model.data, scratch, t, y, t_eval, replace(options, max_steps=steps_left),
-                        first_step=h)  # fmt: skip
-        h = seg.h_next
+        seg = integrate(model.data, scratch, t, y, t_eval, replace(options, max_steps=steps_left))
         for key in stats:
             stats[key] += getattr(seg, key)
         times.append(t_eval[: seg.n_filled])
