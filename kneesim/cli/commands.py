@@ -75,18 +75,29 @@ def run(
     from kneesim.cli.study import exit_if_sweep
     from kneesim.output.hdf5 import output_lock
     from kneesim.runner import run_scenario
-    from kneesim.study.interrupts import EXIT_INTERRUPTED, Interrupted, run_interruptible
-    from kneesim.study.preflight import check_run_output
+    from kneesim.study.interrupts import (
+        EXIT_INTERRUPTED,
+        Interrupted,
+        TimedOut,
+        run_interruptible,
+    )
+    from kneesim.study.preflight import check_run_output, run_time_limit_s
 
     exit_if_sweep(scenario, output, force)
     reporter = ConsoleReporter(sys.stderr.isatty())
     try:
         out = check_run_output(scenario, output, force)
+        limit = run_time_limit_s(scenario)
         with output_lock(out):
-            summary = run_interruptible(lambda: run_scenario(scenario, output, reporter), out)
+            summary = run_interruptible(lambda: run_scenario(scenario, output, reporter), out,
+                                        limit)  # fmt: skip
     except KneesimUserError as exc:
         reporter.close()
         fail_usage(exc)
+    except TimedOut as exc:
+        reporter.close()
+        err_console.print(red("failed", f": {exc}"), highlight=False)
+        raise typer.Exit(EXIT_FAILED) from None
     except Interrupted as exc:
         reporter.close()
         err_console.print(red("interrupted", f": {exc}"), highlight=False)

@@ -141,3 +141,61 @@ def check_work(estimate: WorkEstimate, source: str, force: bool = False,
             f"the run needs at least {estimate.steps:.3g} integrator steps ({estimate.cases} "
             f"cases), more than {MAX_ESTIMATED_STEPS:.3g}; lower {' or '.join(keys)}, or add "
             "--force to run it anyway", source=source)  # fmt: skip
+
+
+# --- wall-clock time limits (the watchdog of kneesim.study.worker) -------------------------
+
+#: Wall-clock cost of one step of the work estimate [s]: docs/speed.md measures 0.77 s for
+#: one simulated second of the viscoelastic nervous leg at 40 Hz (3,988 dopri5 steps), which
+#: the estimate counts as 1,000 steps (``solver.max_step_s`` = 1 ms); rounded up.
+STEP_COST_BOUND_S = 1e-3
+#: Factor of a time limit over the expected cost [-]: room for a loaded, shared machine and
+#: for step-size rejections the least-steps estimate does not count.
+TIME_LIMIT_SAFETY_FACTOR = 10.0
+#: Least time limit of a case or a run [s]: the seated equilibrium, the linearised modes and
+#: loading the compiled kernels from numba's cache take a few seconds; this leaves a margin.
+MIN_TIME_LIMIT_S = 120.0
+#: Environment variable that replaces the default limit of every case (sweeps) and of a
+#: whole run (``kneesim run``) [s]; ``0`` turns the watchdog off.
+TIME_LIMIT_ENV = "KNEESIM_CASE_TIME_LIMIT_S"
+
+
+def default_time_limit_s(expected_steps: float) -> float:
+    """Default wall-clock limit of work expected to need ``expected_steps`` steps [s].
+
+    ``max(MIN_TIME_LIMIT_S, TIME_LIMIT_SAFETY_FACTOR * STEP_COST_BOUND_S * steps)``: for the
+    default nervous-leg case (4 s of simulated time in 1 ms steps: 4,000 steps) that is
+    the floor, 120 s; a case of 60 s simulated time gets 600 s.
+    """
+    steps = expected_steps if math.isfinite(expected_steps) and expected_steps > 0 else 0.0
+    return max(MIN_TIME_LIMIT_S, TIME_LIMIT_SAFETY_FACTOR * STEP_COST_BOUND_S * steps)
+
+
+def configured_time_limit_s(environ: dict[str, str] | None = None) -> float | None:
+    """The limit set by :data:`TIME_LIMIT_ENV` [s]: None if unset, ``inf`` if ``0`` (off).
+
+    Raises
+    ------
+    KneesimUserError
+        The value is not a non-negative finite number of seconds.
+    """
+    import os
+
+    text = (os.environ if environ is None else environ).get(TIME_LIMIT_ENV, "").strip()
+    if not text:
+        return None
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not math.isfinite(value) or value < 0:
+        raise KneesimUserError(f"{text[:40]!r} is not a time in seconds; give "
+                               "a positive number, or 0 to turn the time limit off",
+                               key=TIME_LIMIT_ENV)  # fmt: skip
+    return math.inf if value == 0 else value
+
+
+def time_limit_s(expected_steps: float, environ: dict[str, str] | None = None) -> float:
+    """The limit of work expected to need ``expected_steps`` steps [s] (``inf``: none)."""
+    configured = configured_time_limit_s(environ)
+    return default_time_limit_s(expected_steps) if configured is None else configured

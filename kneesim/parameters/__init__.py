@@ -11,6 +11,7 @@ from pydantic import ValidationError
 
 from kneesim.config.yaml_io import load_yaml_mapping, validation_error_to_user_error
 from kneesim.errors import KneesimUserError
+from kneesim.parameters.physical_checks import check_insertions
 from kneesim.parameters.schema import BoneProfiles, ParameterSet
 
 #: Named parameter sets shipped with kneesim: name -> file in ``kneesim/parameters/data``.
@@ -93,4 +94,5 @@ def load_parameter_set(
         profiles = BoneProfiles.model_validate(load_yaml_mapping(profile_path, "bone profiles"))
     except ValidationError as exc:
         raise validation_error_to_user_error(exc, str(profile_path)) from None
+    check_insertions(params, profiles, source or str(path))
     return params, profiles, path

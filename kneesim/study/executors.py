@@ -22,13 +22,24 @@ and every task it still held is submitted again, at most :data:`MAX_TASK_ATTEMPT
 per task and :data:`MAX_POOL_RESTARTS` restarts per sweep; past that budget the tasks come
 back as failed records saying so, and the sweep goes on where it can (as with Dask, whose
 scheduler resubmits the tasks of a lost worker itself).
+
+Every task runs under a wall-clock watchdog (:func:`kneesim.study.worker.run_task_limited`,
+limit from :func:`kneesim.study.worker.task_time_limit_s`): past its limit the task is
+stopped in its worker at its next Python bytecode and comes back as a failed record. A
+local worker process stuck where that cannot reach it (inside one compiled call) is killed
+once the task has run :func:`hard_stop_s` (its limit and 30 s): the pool is
+restarted, that task is recorded as failed and the others are submitted again.
 """
 
 from __future__ import annotations
 
+import contextlib
 import logging
+import math
 import multiprocessing
 import os
+import signal
+import time
 from collections import deque
 from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor
@@ -36,9 +47,11 @@ from concurrent.futures import wait as wait_futures
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any, Protocol
 
+from kneesim.config.limits import configured_time_limit_s
 from kneesim.errors import KneesimUserError
 from kneesim.model.knee import KneeModel
 from kneesim.study import worker
+from kneesim.study.interrupts import time_limit_message
 from kneesim.study.worker import SweepTask as Task
 
 #: Loopback address a local Dask cluster binds to (never another interface).
@@ -52,6 +65,14 @@ DASK_LOG_LEVEL = logging.ERROR
 #: and restarts of the pool per sweep.
 MAX_TASK_ATTEMPTS = 3
 MAX_POOL_RESTARTS = 5
+#: Time beyond its limit after which a local worker still running a task is killed [s];
+#: the watchdog inside the worker normally stops the task within one excitation period.
+HARD_STOP_GRACE_S = 30.0
+
+
+def hard_stop_s(limit_s: float) -> float:
+    """Running time after which a local worker holding a task of limit ``limit_s`` is killed."""
+    return limit_s + HARD_STOP_GRACE_S
 
 
 class Executor(Protocol):
@@ -83,6 +104,7 @@ class InProcessExecutor:
     """Runs each task here, one by one, when :meth:`wait` is called."""
 
     def __init__(self, knee: KneeModel):
+        configured_time_limit_s()  # a malformed setting is refused before any work
         self.knee = knee
         self.description = "in this process (1 worker)"
         self._queue: deque[Task] = deque()
@@ -94,7 +116,8 @@ class InProcessExecutor:
     def wait(self, timeout_s: float) -> list[Any]:
         if not self._queue:
             return []
-        return [worker.run_task(self.knee, self._queue.popleft())]
+        task = self._queue.popleft()
+        return [worker.run_task_limited(self.knee, task, worker.task_time_limit_s(task))]
 
     @property
     def pending(self) -> int:
@@ -144,35 +167,70 @@ class ProcessExecutor(_FutureExecutor):
 
     def __init__(self, knee: KneeModel, workers: int):
         super().__init__()
+        configured_time_limit_s()
         self.description = f"{workers} local worker processes"
         self._knee, self._workers = knee, workers
         self._attempts: dict[int, int] = {}  # id(task) -> runs submitted
+        self._limits: dict[Any, float] = {}  # future -> time limit of its task [s]
+        self._running: dict[str, tuple[int, float]] = {}  # task key -> (pid, start)
+        self._timed_out: dict[int, float] = {}  # id(task) -> limit it overran (worker killed)
         self.restarts = 0
+        self._context = _pool_context()
+        self._starts = self._context.SimpleQueue()
         self._pool = self._new_pool()
 
     def _new_pool(self) -> ProcessPoolExecutor:
         return ProcessPoolExecutor(
-            max_workers=self._workers, mp_context=_pool_context(),
-            initializer=worker.init_worker, initargs=(self._knee,),
+            max_workers=self._workers, mp_context=self._context,
+            initializer=worker.init_worker, initargs=(self._knee, self._starts),
         )  # fmt: skip
 
     def submit(self, task: Task) -> None:
         self._attempts[id(task)] = self._attempts.get(id(task), 0) + 1
+        limit = worker.task_time_limit_s(task)
         try:
-            fut: Future = self._pool.submit(worker.run_task_in_worker, task)
+            fut: Future = self._pool.submit(worker.run_task_limited_in_worker, task, limit)
         except BrokenProcessPool as exc:
             fut = Future()
             fut.set_exception(exc)
         self._futures[fut] = task
+        self._limits[fut] = limit
 
     def wait(self, timeout_s: float) -> list[Any]:
         if not self._futures:
             return []
         done, _ = wait_futures(list(self._futures), timeout=timeout_s,
                                return_when=FIRST_COMPLETED)  # fmt: skip
+        self._drain_starts()
+        self._kill_overrunning()
+        if not done:
+            return []
         if any(_broken(f) for f in done) and self.restarts < MAX_POOL_RESTARTS:
             done = self._restart_pool(done)
-        return self._collect(done, lambda f: f.result())
+        tasks = {fut: self._futures[fut] for fut in done if fut in self._futures}
+        out = self._collect(done, lambda f: f.result())
+        for fut, task in tasks.items():
+            self._limits.pop(fut, None)
+            self._running.pop(worker.task_key(task), None)
+        return out
+
+    def _drain_starts(self) -> None:
+        """Read the task starts the workers reported."""
+        while not self._starts.empty():
+            key, pid, started = self._starts.get()
+            self._running[key] = (pid, started)
+
+    def _kill_overrunning(self) -> None:
+        """Kill the worker process of a task that has run :func:`hard_stop_s` (the pool
+        breaks, is restarted, and the other tasks it held are submitted again)."""
+        now = time.monotonic()
+        for fut, task in self._futures.items():
+            pid, started = self._running.get(worker.task_key(task), (None, now))
+            limit = self._limits.get(fut, math.inf)
+            if pid is not None and not fut.done() and now - started > hard_stop_s(limit):
+                self._timed_out[id(task)] = limit
+                with contextlib.suppress(ProcessLookupError):
+                    os.kill(pid, signal.SIGKILL)
 
     def _restart_pool(self, done: set) -> set:
         """A worker died: a new pool; resubmit the lost tasks that have attempts left.
@@ -181,6 +239,7 @@ class ProcessExecutor(_FutureExecutor):
         ones whose task is out of attempts (they become failed records).
         """
         self.restarts += 1
+        self._drain_starts()
         self._pool.shutdown(wait=False, cancel_futures=True)
         self._pool = self._new_pool()
         keep = set()
@@ -189,14 +248,22 @@ class ProcessExecutor(_FutureExecutor):
                 keep.add(fut)  # finished (or failed on its own) before the pool broke
                 continue
             del self._futures[fut]
-            if self._attempts.get(id(task), 0) < MAX_TASK_ATTEMPTS:
+            self._limits.pop(fut, None)
+            self._running.pop(worker.task_key(task), None)
+            if id(task) in self._timed_out:
+                stopped: Future = Future()
+                stopped.set_result(task.failed(time_limit_message(
+                    self._timed_out.pop(id(task))) + "; its worker process was killed"))
+                self._futures[stopped] = task
+                keep.add(stopped)
+            elif self._attempts.get(id(task), 0) < MAX_TASK_ATTEMPTS:
                 self.submit(task)
-                continue
-            lost: Future = Future()
-            lost.set_exception(BrokenProcessPool(
-                f"a worker process died; tried {MAX_TASK_ATTEMPTS} times"))
-            self._futures[lost] = task
-            keep.add(lost)
+            else:
+                lost: Future = Future()
+                lost.set_exception(BrokenProcessPool(
+                    f"a worker process died; tried {MAX_TASK_ATTEMPTS} times"))
+                self._futures[lost] = task
+                keep.add(lost)
         return keep
 
     def close(self) -> None:
@@ -230,11 +297,13 @@ class DaskExecutor(_FutureExecutor):
             )  # fmt: skip
             self._client = Client(self._cluster, timeout=DASK_CONNECT_TIMEOUT_S)
             self.description = f"Dask local cluster, {workers} workers on {LOOPBACK}"
+        configured_time_limit_s()
         self._client.run(worker.warm_up, knee)
         self._knee = self._client.scatter(knee, broadcast=True)
 
     def submit(self, task: Task) -> None:
-        fut = self._client.submit(worker.run_task, self._knee, task, pure=False,
+        fut = self._client.submit(worker.run_task_limited, self._knee, task,
+                                  worker.task_time_limit_s(task), pure=False,
                                   key=f"kneesim-{type(task).__name__}-{task.hash}")  # fmt: skip
         self._futures[fut] = task
 

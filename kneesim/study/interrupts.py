@@ -1,19 +1,33 @@
-"""Ctrl-C during a single run: stop, keep what was written, mark it, exit 130.
+"""Stopping work: Ctrl-C during a single run, and the wall-clock watchdog.
 
-The compiled integrators call back into Python for progress; a ``KeyboardInterrupt``
-raised inside such a callback reaches the caller wrapped in a ``SystemError``. So SIGINT
-is recorded by a handler, and either exception counts as an interrupt only if it was.
+Ctrl-C: stop, keep what was written, mark it, exit 130. The compiled integrators call back
+into Python for progress; a ``KeyboardInterrupt`` raised inside such a callback reaches the
+caller wrapped in a ``SystemError``. So SIGINT is recorded by a handler, and either
+exception counts as an interrupt only if it was.
+
+Watchdog: :func:`time_limit` stops the work of one thread once it has run a stated
+wall-clock time (:mod:`kneesim.config.limits` derives the default from the work estimate).
+A sweep gives each case its own limit (:func:`kneesim.study.worker.run_task_limited`); a
+single run has one limit for the whole run (:func:`run_interruptible`): the result file
+keeps its finished cases and gets ``status: failed`` with the reason, and the command
+exits 1.
 """
 
 from __future__ import annotations
 
+import contextlib
+import ctypes
+import math
 import signal
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import TypeVar
 
-from kneesim.output.hdf5 import mark_interrupted
+import h5py
+
+from kneesim.config.limits import TIME_LIMIT_ENV
+from kneesim.output.hdf5 import atomic_h5, has_format_any, mark_interrupted
 
 T = TypeVar("T")
 EXIT_INTERRUPTED = 130
@@ -41,8 +55,51 @@ class Interrupted(Exception):
                          if kept else "interrupted; no result was written")  # fmt: skip
 
 
-def run_interruptible(run: Callable[[], T], output: Path) -> T:
-    """Call ``run``; on Ctrl-C mark the result at ``output`` interrupted, raise Interrupted."""
+class TimedOut(Exception):
+    """A single run passed its time limit; ``kept`` says whether a partial result was marked."""
+
+    def __init__(self, output: Path, limit_s: float, kept: bool):
+        self.output, self.limit_s, self.kept = output, limit_s, kept
+        where = (f"; the finished part is kept in {output} (status: failed)" if kept
+                 else "; no result was written")  # fmt: skip
+        super().__init__(time_limit_message(limit_s) + where)
+
+
+def mark_timed_out(path: Path, limit_s: float) -> bool:
+    """Set ``status = failed`` with the watchdog's reason on a result left ``running``."""
+    path = Path(path)
+    try:
+        if not has_format_any(path):
+            return False
+        with h5py.File(path, "r") as f:
+            status = f.attrs.get("status")
+        if (status.decode() if isinstance(status, bytes) else status) != "running":
+            return False
+    except (OSError, RuntimeError):
+        return False
+    with atomic_h5(path, mode="a") as f:
+        f.attrs["status"] = "failed"
+        f.attrs["message"] = time_limit_message(limit_s) + "; the finished cases are kept"
+    return True
+
+
+def run_interruptible(run: Callable[[], T], output: Path, time_limit_s: float | None = None) -> T:
+    """Call ``run``; on Ctrl-C mark the result at ``output`` interrupted, raise Interrupted.
+
+    With ``time_limit_s`` the run is stopped by the watchdog once it has run that long
+    [s]: the result is marked failed with the reason and :class:`TimedOut` is raised.
+    """
+    try:
+        with time_limit(time_limit_s):
+            return _run_interruptible(run, output)
+    except BaseException as exc:
+        if not stopped_by_watchdog(exc):
+            raise
+    limit = float(time_limit_s) if time_limit_s is not None else math.inf
+    raise TimedOut(output, limit, mark_timed_out(output, limit))
+
+
+def _run_interruptible(run: Callable[[], T], output: Path) -> T:
     hit = _REQUESTED
     hit.clear()
 
@@ -54,11 +111,97 @@ def run_interruptible(run: Callable[[], T], output: Path) -> T:
     previous = signal.signal(signal.SIGINT, on_sigint) if in_main else None
     try:
         return run()
-    except (KeyboardInterrupt, SystemError):
-        if not hit.is_set():
+    except (KeyboardInterrupt, SystemError) as exc:
+        if not hit.is_set() or stopped_by_watchdog(exc):
             raise
     finally:
         if in_main:
             signal.signal(signal.SIGINT, previous)
     hit.clear()
     raise Interrupted(output, mark_interrupted(output))
+
+
+# --- wall-clock watchdog -------------------------------------------------------------------
+
+
+class TimeLimitExceeded(BaseException):
+    """Raised in a thread whose work ran past its time limit (see :func:`time_limit`).
+
+    A ``BaseException``, like ``KeyboardInterrupt``, so that library code catching
+    ``Exception`` (an optimiser's fallback, a progress printer) cannot swallow it.
+    """
+
+    limit_s: float = math.inf
+
+    def __str__(self) -> str:
+        return time_limit_message(self.limit_s)
+
+
+def time_limit_message(limit_s: float) -> str:
+    """Why a case or run was stopped."""
+    return (f"stopped by the watchdog after its wall-clock time limit of {limit_s:.3g} s "
+            f"(set {TIME_LIMIT_ENV} to change it, 0 to turn it off)")  # fmt: skip
+
+
+def _async_raise(thread_id: int, exc_type: type[BaseException] | None) -> None:
+    """Raise ``exc_type`` in thread ``thread_id`` at its next bytecode; None clears it."""
+    ctypes.pythonapi.PyThreadState_SetAsyncExc(ctypes.c_ulong(thread_id),
+                                               ctypes.py_object(exc_type)
+                                               if exc_type is not None else None)  # fmt: skip
+
+
+class _Watchdog:
+    """A timer that raises :class:`TimeLimitExceeded` in the thread that started it."""
+
+    def __init__(self, limit_s: float):
+        self.limit_s = limit_s
+        self.fired = False
+        self._thread_id = threading.get_ident()
+        self._lock = threading.Lock()
+        self._active = True
+        self._exc = type("TimeLimitExceeded", (TimeLimitExceeded,), {"limit_s": limit_s})
+        self._timer = threading.Timer(limit_s, self._fire)
+        self._timer.daemon = True
+        self._timer.start()
+
+    def _fire(self) -> None:
+        with self._lock:
+            if self._active:
+                self.fired = True
+                _async_raise(self._thread_id, self._exc)
+
+    def stop(self) -> None:
+        with self._lock:
+            self._active = False
+            self._timer.cancel()
+            if self.fired:  # raised but perhaps not yet delivered: never let it escape later
+                _async_raise(self._thread_id, None)
+
+
+@contextlib.contextmanager
+def time_limit(limit_s: float | None) -> Iterator[_Watchdog | None]:
+    """Stop the body with :class:`TimeLimitExceeded` once it has run ``limit_s`` seconds.
+
+    Works in any thread (the main thread, a process-pool worker, a Dask worker thread):
+    the exception is raised in the thread at its next Python bytecode, so a compiled
+    integrator is stopped when its current segment (one excitation period) returns; a
+    segment is itself bounded by ``solver.max_steps``. ``None`` or ``inf``: no limit.
+    """
+    if limit_s is None or not math.isfinite(limit_s):
+        yield None
+        return
+    dog = _Watchdog(max(float(limit_s), 0.0))
+    try:
+        yield dog
+    finally:
+        dog.stop()
+
+
+def stopped_by_watchdog(exc: BaseException) -> bool:
+    """Whether ``exc`` is the watchdog's exception, or wraps it (numba's SystemError)."""
+    seen = 0
+    while exc is not None and seen < 8:
+        if isinstance(exc, TimeLimitExceeded):
+            return True
+        exc, seen = exc.__cause__ or exc.__context__, seen + 1
+    return False

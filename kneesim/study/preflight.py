@@ -11,7 +11,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from kneesim.config.inputs import load_yaml_file
-from kneesim.config.limits import check_work, estimate_work
+from kneesim.config.limits import check_work, configured_time_limit_s, estimate_work, time_limit_s
 from kneesim.config.scenario import ScenarioBase
 from kneesim.errors import KneesimUserError
 from kneesim.exercises.base import resolve_parameter_file
@@ -68,6 +68,7 @@ def check_run_output(scenario_path: Path, output: Path | None, force: bool = Fal
     work estimate (refused above the limit unless ``force``); returns the output path."""
     scenario, _ = load_scenario(Path(scenario_path))
     check_work(estimate_work(scenario), str(scenario_path), force)
+    configured_time_limit_s()
     out = Path(output) if output is not None else Path(scenario.output.path)
     check_output(out, f"kneesim-result/{scenario.exercise}",
                  run_input_files(scenario, Path(scenario_path)), force=force,
@@ -75,11 +76,19 @@ def check_run_output(scenario_path: Path, output: Path | None, force: bool = Fal
     return out
 
 
+def run_time_limit_s(scenario_path: Path) -> float:
+    """Wall-clock limit of ``kneesim run`` on a scenario [s] (``inf``: none): the setting of
+    :data:`kneesim.config.limits.TIME_LIMIT_ENV`, else a default from its work estimate."""
+    scenario, _ = load_scenario(Path(scenario_path))
+    return time_limit_s(estimate_work(scenario).steps)
+
+
 def check_sweep_output(scenario, source: str, output: Path | None, resume: bool,
                        force: bool = False) -> Path:  # fmt: skip
     """The output of a sweep, checked; with ``resume`` an existing file is validated too."""
     out = Path(output) if output is not None else Path(scenario.output.path)
     check_sweep_work(scenario, source, force)
+    configured_time_limit_s()
     kind = sweep_format(scenario.exercise, source)
     layout = get_exercise(scenario.exercise, source).sweep_layout
     source_path = Path(source) if source and Path(source).is_file() else None

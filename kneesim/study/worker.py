@@ -8,6 +8,11 @@ with (:func:`init_worker`) and loads the compiled kernels once, at start-up
 Failure isolation: :func:`run_task` turns any exception of a task (a solver failure, no
 equilibrium, a bug) into a record with ``status="failed"`` and the message, so one bad
 case never stops the sweep.
+
+Watchdog: :func:`run_task_limited` runs a task under a wall-clock limit
+(:func:`kneesim.study.interrupts.time_limit`); a task that passes it comes back as a failed
+record saying so. The limit is set where the task is submitted (:func:`task_time_limit_s`:
+:envvar:`KNEESIM_CASE_TIME_LIMIT_S`, or a default from the task's expected cost).
 """
 
 from __future__ import annotations
@@ -21,6 +26,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from kneesim.analysis.modes import LINEARISATIONS, ModalAnalysis
+from kneesim.config.limits import nervous_leg_periods, time_limit_s
 from kneesim.exercises.nervous_leg import (
     NervousLegResult,
     NervousLegSettings,
@@ -50,10 +56,14 @@ from kneesim.output.sweep_results import (
     CaseRecord,
     ConditionRecord,
 )
+from kneesim.study.interrupts import TimeLimitExceeded, time_limit, time_limit_message
 
 __all__ = ["HISTORY_UNITS", "STATUS_FAILED", "STATUS_OK", "CaseRecord", "ConditionRecord"]
 
 _WORKER_KNEE: KneeModel | None = None
+#: Where a pool worker reports the tasks it starts (``(task key, pid, time.monotonic())``),
+#: so the executor knows which process holds a task that overran (see init_worker).
+_STARTS: Any = None
 
 
 class SweepTask(Protocol):
@@ -157,11 +167,19 @@ def warm_up(knee: KneeModel) -> float:
     return time.perf_counter() - start
 
 
-def init_worker(knee: KneeModel) -> None:
-    """Process-pool initializer: keep the knee and load the kernels once per worker."""
-    global _WORKER_KNEE
-    _WORKER_KNEE = knee
+def init_worker(knee: KneeModel, starts: Any = None) -> None:
+    """Process-pool initializer: keep the knee and load the kernels once per worker.
+
+    ``starts``: a multiprocessing queue on which each task's start is reported.
+    """
+    global _WORKER_KNEE, _STARTS
+    _WORKER_KNEE, _STARTS = knee, starts
     warm_up(knee)
+
+
+def task_key(task: SweepTask) -> str:
+    """A name of the task unique within a sweep (its kind and hash)."""
+    return f"{type(task).__name__}-{task.hash}"
 
 
 def run_task_in_worker(task: SweepTask):
@@ -174,6 +192,58 @@ def run_task_in_worker(task: SweepTask):
 def run_task(knee: KneeModel, task: SweepTask):
     """Run a task; its own failures come back as failed records."""
     return task.run(knee)
+
+
+def run_task_limited(knee: KneeModel, task: SweepTask, limit_s: float | None):
+    """:func:`run_task` stopped after ``limit_s`` seconds of wall-clock time (None: never).
+
+    A stopped task comes back as a failed record whose message gives the limit.
+    """
+    start = time.perf_counter()
+    try:
+        with time_limit(limit_s):
+            return task.run(knee)
+    except TimeLimitExceeded:
+        pass
+    elapsed = time.perf_counter() - start
+    record = task.failed(f"{time_limit_message(float(limit_s))}; ran {elapsed:.1f} s")
+    record.wall_time_s = elapsed
+    if hasattr(record, "worker"):
+        record.worker = worker_name()
+    return record
+
+
+def run_task_limited_in_worker(task: SweepTask, limit_s: float | None):
+    """:func:`run_task_limited` with the knee given to :func:`init_worker`."""
+    if _WORKER_KNEE is None:
+        raise RuntimeError("worker not initialised: call init_worker(knee) first")
+    if _STARTS is not None:
+        _STARTS.put((task_key(task), os.getpid(), time.monotonic()))
+    return run_task_limited(_WORKER_KNEE, task, limit_s)
+
+
+def expected_steps(task: SweepTask) -> float:
+    """Least integrator steps of a task (the work estimate of :mod:`kneesim.config.limits`).
+
+    A nervous-leg case runs at most its periods' worth of time; an exercise case with a
+    ``max_duration_s`` (the knee extension) at most that; equilibria, modes and
+    quasi-static exercises count 0 (their limit is the floor of the default).
+    """
+    if isinstance(task, CaseTask):
+        s = task.settings
+        periods = nervous_leg_periods(s.frequency_hz, s.ramp_periods, s.max_duration_s)
+        return periods / s.frequency_hz / task.options.max_step_s
+    duration = getattr(getattr(task, "settings", None), "max_duration_s", None)
+    options = getattr(task, "options", None)
+    if isinstance(duration, int | float) and options is not None:
+        return float(duration) / options.max_step_s
+    return 0.0
+
+
+def task_time_limit_s(task: SweepTask) -> float:
+    """Wall-clock limit of a task [s] (``inf``: none); see
+    :func:`kneesim.config.limits.time_limit_s`."""
+    return time_limit_s(expected_steps(task))
 
 
 def run_exercise_case(knee: KneeModel, task: ExerciseTask) -> ExerciseRecord:
