@@ -16,7 +16,8 @@ from __future__ import annotations
 
 import contextlib
 import os
-from collections.abc import Iterable, Iterator
+import shutil
+from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
 
 import h5py
@@ -219,3 +220,83 @@ def _check_existing(path: Path, kind: str, force: bool, key: str) -> None:
         raise KneesimUserError(f"the output holds a kneesim {_describe(existing)}, not a "
                                f"{_describe(kind)}; choose another output or add --force to "
                                "replace it", source=str(path), key=key)  # fmt: skip
+
+
+#: Space kept free beside an output while a command writes it [bytes]: released when a
+#: write fails (a full disk), so that the result can still be marked failed. A result file
+#: larger than this is marked only if the disk has room for a copy of it.
+STATUS_RESERVE_BYTES = 4 * 1024 * 1024
+
+
+def _reserve_path(path: Path) -> Path:
+    return path.with_name(f".{path.name}.reserve-{os.getpid()}")
+
+
+def _remove_stale_reserves(path: Path) -> None:
+    """Delete reserves a killed kneesim process left beside ``path`` (their pid is gone)."""
+    for old in path.parent.glob(f".{path.name}.reserve-*"):
+        try:
+            os.kill(int(old.name.rsplit("-", 1)[1]), 0)
+        except ProcessLookupError:
+            old.unlink(missing_ok=True)
+        except (ValueError, PermissionError, OSError):
+            continue
+
+
+@contextlib.contextmanager
+def space_reserve(path: Path) -> Iterator[Callable[[], None]]:
+    """Hold :data:`STATUS_RESERVE_BYTES` of disk beside ``path``; yields ``release()``.
+
+    The reserve (``.<name>.reserve-<pid>``) is always removed at the end. Where the file
+    system cannot allocate it (no room, no ``posix_fallocate``) nothing is reserved.
+    """
+    path = Path(path)
+    reserve = _reserve_path(path)
+    with contextlib.suppress(OSError):
+        _remove_stale_reserves(path)
+    try:
+        fd = os.open(reserve, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
+        try:
+            os.posix_fallocate(fd, 0, STATUS_RESERVE_BYTES)
+        finally:
+            os.close(fd)
+    except (OSError, AttributeError):
+        with contextlib.suppress(OSError):
+            reserve.unlink(missing_ok=True)
+
+    def release() -> None:
+        with contextlib.suppress(OSError):
+            reserve.unlink(missing_ok=True)
+
+    try:
+        yield release
+    finally:
+        release()
+
+
+def rewrite_status(path: Path, status: str, message: str) -> bool:
+    """Set ``status`` and ``message`` of a kneesim result left ``running``; whether it did.
+
+    Atomic (a copy beside the file, renamed over it) and without the free-space margin of
+    normal writes: it runs after a failed write, with the reserve of :func:`space_reserve`
+    released. If even that does not fit, the file is left as it was (intact, ``running``).
+    """
+    path = Path(path)
+    if result_kind(path) is None:
+        return False
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    try:
+        with h5py.File(path, "r") as f:
+            if _text_attr(f, "status") != "running":
+                return False
+        shutil.copyfile(path, tmp)
+        with h5py.File(tmp, "a") as f:
+            f.attrs["status"] = status
+            f.attrs["message"] = message
+        os.replace(tmp, path)
+        return True
+    except (OSError, RuntimeError, ValueError):
+        return False
+    finally:
+        with contextlib.suppress(OSError):
+            tmp.unlink(missing_ok=True)

@@ -18,16 +18,16 @@ from __future__ import annotations
 import contextlib
 import ctypes
 import math
+import os
 import signal
 import threading
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import TypeVar
 
-import h5py
-
 from kneesim.config.limits import TIME_LIMIT_ENV
-from kneesim.output.hdf5 import atomic_h5, has_format_any, mark_interrupted
+from kneesim.output.hdf5 import mark_interrupted
+from kneesim.output.result_files import rewrite_status, space_reserve
 
 T = TypeVar("T")
 EXIT_INTERRUPTED = 130
@@ -65,22 +65,13 @@ class TimedOut(Exception):
         super().__init__(time_limit_message(limit_s) + where)
 
 
-def mark_timed_out(path: Path, limit_s: float) -> bool:
-    """Set ``status = failed`` with the watchdog's reason on a result left ``running``."""
-    path = Path(path)
+def _identity(path: Path) -> tuple[int, int] | None:
+    """Inode and modification time of ``path`` (an atomic rewrite changes both)."""
     try:
-        if not has_format_any(path):
-            return False
-        with h5py.File(path, "r") as f:
-            status = f.attrs.get("status")
-        if (status.decode() if isinstance(status, bytes) else status) != "running":
-            return False
-    except (OSError, RuntimeError):
-        return False
-    with atomic_h5(path, mode="a") as f:
-        f.attrs["status"] = "failed"
-        f.attrs["message"] = time_limit_message(limit_s) + "; the finished cases are kept"
-    return True
+        st = os.stat(path)
+    except OSError:
+        return None
+    return st.st_ino, st.st_mtime_ns
 
 
 def run_interruptible(run: Callable[[], T], output: Path, time_limit_s: float | None = None) -> T:
@@ -88,15 +79,29 @@ def run_interruptible(run: Callable[[], T], output: Path, time_limit_s: float | 
 
     With ``time_limit_s`` the run is stopped by the watchdog once it has run that long
     [s]: the result is marked failed with the reason and :class:`TimedOut` is raised.
+    Any other error (a full disk, a failed write) marks a result this run began and left
+    ``running`` as failed with the reason, then propagates; some disk space is held back
+    while the run writes so that this mark fits on a full disk
+    (:func:`kneesim.output.result_files.space_reserve`).
     """
-    try:
-        with time_limit(time_limit_s):
-            return _run_interruptible(run, output)
-    except BaseException as exc:
-        if not stopped_by_watchdog(exc):
-            raise
+    output = Path(output)
+    before = _identity(output)
+    with space_reserve(output) as release:
+        try:
+            with time_limit(time_limit_s):
+                return _run_interruptible(run, output)
+        except BaseException as exc:
+            release()
+            if not stopped_by_watchdog(exc):
+                if not isinstance(exc, Interrupted | KeyboardInterrupt) and (
+                        _identity(output) != before):  # fmt: skip
+                    rewrite_status(output, "failed", f"ended early: {exc}; the finished "
+                                   "cases are kept")  # fmt: skip
+                raise
     limit = float(time_limit_s) if time_limit_s is not None else math.inf
-    raise TimedOut(output, limit, mark_timed_out(output, limit))
+    kept = rewrite_status(output, "failed", time_limit_message(limit) + "; the finished cases "
+                          "are kept")  # fmt: skip
+    raise TimedOut(output, limit, kept)
 
 
 def _run_interruptible(run: Callable[[], T], output: Path) -> T:
