@@ -18,14 +18,28 @@ import contextlib
 import os
 import shutil
 from collections.abc import Callable, Iterable, Iterator
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import h5py
+import numpy as np
 
 from kneesim.config.inputs import check_regular_file
+from kneesim.config.limits import (
+    MAX_CONDITIONS,
+    MAX_FREQUENCIES,
+    MAX_SAMPLES_PER_CASE,
+    MAX_SWEEP_CASES,
+)
 from kneesim.errors import KneesimUserError
 from kneesim.output.extension_sweep_results import EXTENSION_SWEEP_FORMAT
-from kneesim.output.quasistatic_sweep_results import CASE_SWEEP_FORMAT
+from kneesim.output.extension_sweep_results import GROUP as EXTENSION_SWEEP_GROUP
+from kneesim.output.quasistatic_sweep_results import (
+    CASE_SWEEP_FORMAT,
+    LAXITY_SWEEP_GROUP,
+    PASSIVE_FLEXION_SWEEP_GROUP,
+)
 from kneesim.output.sweep_results import SWEEP_FORMAT
 
 #: The eight bytes every HDF5 file without a user block starts with.
@@ -115,12 +129,15 @@ def check_result_file(path: Path, formats: Iterable[str] | None = RESULT_FORMATS
                        else "an HDF5 file of another format")  # fmt: skip
                 raise KneesimUserError(f"{got}, not a kneesim {wanted} file", source=str(path))
             big = _oversized(f)
+            if big is not None:
+                raise KneesimUserError(f"dataset {big!r} holds more than {MAX_DATASET_ELEMENTS}"
+                                       " elements; the file is not a kneesim result",
+                                       source=str(path))  # fmt: skip
+            if fmt in RESULT_FORMATS:
+                check_layout(f, fmt, path)
     except DAMAGED_FILE_ERRORS:
         raise KneesimUserError("not a readable HDF5 file (damaged or truncated?)",
                                source=str(path)) from None  # fmt: skip
-    if big is not None:
-        raise KneesimUserError(f"dataset {big!r} holds more than {MAX_DATASET_ELEMENTS} "
-                               "elements; the file is not a kneesim result", source=str(path))
     return fmt
 
 
@@ -300,3 +317,219 @@ def rewrite_status(path: Path, status: str, message: str) -> bool:
     finally:
         with contextlib.suppress(OSError):
             tmp.unlink(missing_ok=True)
+
+
+# --- per-format layout checks ----------------------------------------------------------------
+
+#: Statuses a kneesim result file (root ``status`` attribute) can carry.
+FILE_STATUSES = ("running", "ok", "failed", "interrupted")
+#: Largest number of ligament models in a sweep [-] (kneesim has two: elastic, viscoelastic).
+MAX_MODELS = 8
+#: Largest time series of one case [samples]: the stored samples of a case plus its start.
+MAX_SERIES_SAMPLES = MAX_SAMPLES_PER_CASE + 1
+#: The group of each case-by-case sweep layout.
+CASE_SWEEP_GROUPS = (EXTENSION_SWEEP_GROUP, PASSIVE_FLEXION_SWEEP_GROUP, LAXITY_SWEEP_GROUP)
+
+
+@dataclass(frozen=True)
+class Required:
+    """A dataset (``kind`` ``"number"`` or ``"text"``, with ``ndim`` axes) or group a format
+    must hold, and the stated limit of its first axis (``limit``, None: none)."""
+
+    path: str
+    kind: str
+    ndim: int | None = None
+    limit: int | None = None
+
+
+_SWEEP_LAYOUT = (
+    Required("condition", "text", 1, MAX_CONDITIONS + 1),  # the conditions and the reference
+    Required("model", "text", 1, MAX_MODELS),
+    Required("frequency", "number", 1, MAX_FREQUENCIES),
+    Required("fibre", "text", 1),
+    Required("status", "number", 3),
+    Required("relative_amplitude", "number", 3),
+    Required("runs", "group"),
+    Required("runs/case", "text", 1, MAX_SWEEP_CASES),
+    Required("runs/case_hash", "text", 1, MAX_SWEEP_CASES),
+    Required("runs/status", "text", 1, MAX_SWEEP_CASES),
+    Required("cases", "group"),
+    Required("conditions", "group"),
+)
+_CASE_SWEEP_LAYOUT = (  # inside the layout's group
+    Required("condition", "text", 1, MAX_CONDITIONS + 1),
+    Required("model", "text", 1, MAX_MODELS),
+    Required("fibre", "text", 1),
+    Required("strength", "number", 2, MAX_CONDITIONS + 1),
+    Required("runs", "group"),
+    Required("runs/case_id", "text", 1, MAX_SWEEP_CASES),
+    Required("runs/hash", "text", 1, MAX_SWEEP_CASES),
+    Required("runs/status", "text", 1, MAX_SWEEP_CASES),
+    Required("runs/condition_index", "number", 1, MAX_SWEEP_CASES),
+    Required("runs/model_index", "number", 1, MAX_SWEEP_CASES),
+    Required("cases", "group"),
+)
+_RUN_LAYOUT = (Required("scenario", "text", 0), Required("parameters", "text", 0))
+
+
+def _kind(ds: h5py.Dataset) -> str:
+    if ds.dtype.kind in "biuf":
+        return "number"
+    if ds.dtype.kind in "SU" or h5py.check_string_dtype(ds.dtype) is not None:
+        return "text"
+    return f"dtype {ds.dtype}"
+
+
+class _Layout:
+    """Checks of one open file; :meth:`fail` raises the one-line error naming the file."""
+
+    def __init__(self, f: h5py.File, path: Path):
+        self.f, self.path = f, path
+
+    def fail(self, problem: str) -> None:
+        raise KneesimUserError(f"{problem}; the file does not have the layout of its format "
+                               "(damaged, or written by another program)", source=str(self.path))
+
+    def attr(self, name: str, kind: type | tuple[type, ...]) -> Any:
+        if name not in self.f.attrs:
+            self.fail(f"attribute {name!r} is missing")
+        value = self.f.attrs[name]
+        if isinstance(value, bytes):
+            value = value.decode("utf-8", "replace")
+        if isinstance(value, np.generic):
+            value = value.item()
+        if not isinstance(value, kind) or isinstance(value, bool):
+            self.fail(f"attribute {name!r} has the wrong type ({type(value).__name__})")
+        return value
+
+    def required(self, base: str, items: Iterable[Required]) -> dict[str, Any]:
+        found = {}
+        for item in items:
+            path = f"{base}/{item.path}" if base else item.path
+            obj = self.f.get(path)
+            if obj is None:
+                self.fail(f"{'group' if item.kind == 'group' else 'dataset'} {path!r} is missing")
+            if item.kind == "group":
+                if not isinstance(obj, h5py.Group):
+                    self.fail(f"{path!r} is not a group")
+                continue
+            if not isinstance(obj, h5py.Dataset) or obj.shape is None:
+                self.fail(f"{path!r} is not a dataset")
+            if _kind(obj) != item.kind:
+                self.fail(f"dataset {path!r} holds {_kind(obj)}, not {item.kind}")
+            if item.ndim is not None and obj.ndim != item.ndim:
+                self.fail(f"dataset {path!r} has {obj.ndim} axes, not {item.ndim}")
+            if item.limit is not None and obj.ndim and obj.shape[0] > item.limit:
+                self.fail(f"dataset {path!r} has {obj.shape[0]} entries, more than the limit "
+                          f"of {item.limit}")
+            found[item.path] = obj
+        return found
+
+    def same_length(self, group: h5py.Group, n: int, what: str) -> None:
+        """Every dataset directly in ``group`` (a run table) has ``n`` rows."""
+        for name, obj in group.items():
+            if isinstance(obj, h5py.Dataset) and obj.ndim and obj.shape[0] != n and (
+                    name != "fibre"):  # fmt: skip
+                self.fail(f"{group.name}/{name} has {obj.shape[0]} rows, {what} has {n}")
+
+    def indices_below(self, ds: h5py.Dataset, n: int) -> None:
+        values = ds[()]
+        if values.size and (np.min(values) < 0 or np.max(values) >= n):
+            self.fail(f"{ds.name} indexes beyond its {n} entries")
+
+    def generic(self) -> None:
+        """Every dataset: a number or text, axes as long as their dimension scales; every
+        group holding a ``time`` series: its subgroups' series as long as it."""
+        problems: list[str] = []
+
+        def visit(name: str, obj) -> int | None:
+            if isinstance(obj, h5py.Dataset):
+                problems.extend(self._dataset_problems(name, obj))
+            elif isinstance(obj, h5py.Group) and isinstance(obj.get("time"), h5py.Dataset):
+                problems.extend(self._series_problems(obj))
+            return 1 if problems else None
+
+        self.f.visititems(visit)
+        if problems:
+            self.fail(problems[0])
+
+    @staticmethod
+    def _dataset_problems(name: str, ds: h5py.Dataset) -> list[str]:
+        if ds.shape is None:
+            return []  # an empty attribute-like dataset
+        if _kind(ds) not in ("number", "text"):
+            return [f"dataset {name!r} holds {_kind(ds)}"]
+        for axis in range(ds.ndim):
+            for scale in ds.dims[axis].values():
+                if scale.shape is None or scale.ndim != 1 or scale.shape[0] != ds.shape[axis]:
+                    return [f"axis {axis} of {name!r} has {ds.shape[axis]} entries, its "
+                            f"dimension scale {scale.name} {scale.shape}"]
+        return []
+
+    @staticmethod
+    def _series_problems(group: h5py.Group) -> list[str]:
+        time = group["time"]
+        if time.shape is None or time.ndim != 1:
+            return [f"{group.name}/time is not a series"]
+        n = time.shape[0]
+        if n > MAX_SERIES_SAMPLES:
+            return [f"{group.name}/time has {n} samples, more than the limit of "
+                    f"{MAX_SERIES_SAMPLES}"]
+        problems: list[str] = []
+
+        def visit(name: str, obj) -> None:
+            if (isinstance(obj, h5py.Dataset) and "/" in name and obj.shape is not None
+                    and obj.ndim and obj.shape[0] != n and not problems):  # fmt: skip
+                problems.append(f"{group.name}/{name} has {obj.shape[0]} samples, "
+                                f"{group.name}/time has {n}")
+
+        for sub in group.values():
+            if isinstance(sub, h5py.Group) and "time" not in sub:
+                sub.visititems(lambda name, obj, sub=sub: visit(f"{sub.name.rsplit('/', 1)[1]}"
+                                                                 f"/{name}", obj))
+        return problems
+
+
+def check_layout(f: h5py.File, fmt: str, path: Path) -> None:
+    """Check an open result file against its format before any data is read.
+
+    Root attributes (``status`` one of :data:`FILE_STATUSES`; the exercise of a single
+    run; the case count of a sweep), the datasets and groups each format requires with
+    their kind (number or text) and number of axes, sizes within the stated limits (of
+    :mod:`kneesim.config.limits`), run tables whose columns all have one row per case and
+    whose indices stay below the coordinates' lengths, axes as long as the dimension scales
+    attached to them, and time series as long as their group's ``time``.
+
+    Raises
+    ------
+    KneesimUserError
+        One line naming the file and the first problem found.
+    """
+    check = _Layout(f, Path(path))
+    status = check.attr("status", str)
+    if status not in FILE_STATUSES:
+        check.fail(f"status {status[:40]!r} is not one of {', '.join(FILE_STATUSES)}")
+    if fmt == RUN_FORMAT:
+        check.attr("exercise", str)
+        check.required("", _RUN_LAYOUT)
+    elif fmt == SWEEP_FORMAT:
+        n_cases = check.attr("n_cases", int)
+        found = check.required("", _SWEEP_LAYOUT)
+        if not 0 <= n_cases <= MAX_SWEEP_CASES:
+            check.fail(f"n_cases = {n_cases} is outside 0-{MAX_SWEEP_CASES}")
+        check.same_length(f["runs"], n_cases, "n_cases")
+        shape = tuple(found[k].shape[0] for k in ("condition", "model", "frequency"))
+        for name in ("status", "relative_amplitude"):
+            if found[name].shape != shape:
+                check.fail(f"{name!r} has shape {found[name].shape}, the coordinates {shape}")
+    elif fmt in (EXTENSION_SWEEP_FORMAT, CASE_SWEEP_FORMAT):
+        groups = [g for g in CASE_SWEEP_GROUPS if isinstance(f.get(g), h5py.Group)]
+        if len(groups) != 1:
+            check.fail(f"it holds {len(groups)} of the sweep groups {', '.join(CASE_SWEEP_GROUPS)}"
+                       ", not one")  # fmt: skip
+        found = check.required(groups[0], _CASE_SWEEP_LAYOUT)
+        n = found["runs/case_id"].shape[0]
+        check.same_length(f[groups[0]]["runs"], n, "runs/case_id")
+        check.indices_below(found["runs/condition_index"], found["condition"].shape[0])
+        check.indices_below(found["runs/model_index"], found["model"].shape[0])
+    check.generic()
