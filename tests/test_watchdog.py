@@ -131,6 +131,24 @@ def test_work_within_the_limit_is_untouched():
         _spin(0.01)
 
 
+def test_time_in_numba_compilation_is_not_counted():
+    """A compile longer than the limit (numba's compiler-lock events) is not charged, and
+    the exception never lands inside it; the case's own work still is."""
+    from numba.core import event as numba_event
+
+    with pytest.raises(TimeLimitExceeded), time_limit(TINY_LIMIT_S):
+        numba_event.start_event("numba:compiler_lock")
+        try:
+            time.sleep(3 * TINY_LIMIT_S)  # "compiling" past the limit: not stopped here
+        finally:
+            numba_event.end_event("numba:compiler_lock")
+        compiled_at = time.monotonic()
+        _spin(TINY_LIMIT_S / 3)  # well within the limit once compilation is set aside
+        reached = True
+        _spin(SLOW_TASK_S)
+    assert reached and time.monotonic() - compiled_at < SLOW_TASK_S / 2
+
+
 def test_in_process_executor_stops_the_slow_case_only(knee, monkeypatch):
     monkeypatch.setenv(TIME_LIMIT_ENV, str(TINY_LIMIT_S))
     executor = executors.InProcessExecutor(knee)

@@ -27,7 +27,7 @@ Every task runs under a wall-clock watchdog (:func:`kneesim.study.worker.run_tas
 limit from :func:`kneesim.study.worker.task_time_limit_s`): past its limit the task is
 stopped in its worker at its next Python bytecode and comes back as a failed record. A
 local worker process stuck where that cannot reach it (inside one compiled call) is killed
-once the task has run :func:`hard_stop_s` (its limit and 30 s): the pool is
+once the task has run :func:`hard_stop_s` (its limit and 300 s): the pool is
 restarted, that task is recorded as failed and the others are submitted again.
 """
 
@@ -65,9 +65,12 @@ DASK_LOG_LEVEL = logging.ERROR
 #: and restarts of the pool per sweep.
 MAX_TASK_ATTEMPTS = 3
 MAX_POOL_RESTARTS = 5
-#: Time beyond its limit after which a local worker still running a task is killed [s];
-#: the watchdog inside the worker normally stops the task within one excitation period.
-HARD_STOP_GRACE_S = 30.0
+#: Time beyond its limit after which a local worker still running a task is killed [s].
+#: The watchdog inside the worker normally stops the task within one excitation period; it
+#: does not count time numba spends compiling, which this wall-clock backstop does: the
+#: first use compiles the kernels in the worker (one to two minutes on a 2-core machine,
+#: README), so the grace is 300 s.
+HARD_STOP_GRACE_S = 300.0
 
 
 def hard_stop_s(limit_s: float) -> float:

@@ -21,9 +21,12 @@ import math
 import os
 import signal
 import threading
+import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import TypeVar
+
+from numba.core import event as numba_event
 
 from kneesim.config.limits import TIME_LIMIT_ENV
 from kneesim.output.hdf5 import mark_interrupted
@@ -155,8 +158,48 @@ def _async_raise(thread_id: int, exc_type: type[BaseException] | None) -> None:
                                                if exc_type is not None else None)  # fmt: skip
 
 
+#: How often a watchdog due while numba compiles looks again [s].
+COMPILE_POLL_S = 0.5
+
+
+class _CompileClock(numba_event.Listener):
+    """Wall-clock time this process has spent in numba's compiler lock (compiling, or
+    loading kernels from the on-disk cache), and whether it is in it now."""
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._depth, self._since, self._total_s = 0, 0.0, 0.0
+
+    def on_start(self, event) -> None:
+        with self._lock:
+            if self._depth == 0:
+                self._since = time.perf_counter()
+            self._depth += 1
+
+    def on_end(self, event) -> None:
+        with self._lock:
+            self._depth -= 1
+            if self._depth == 0:
+                self._total_s += time.perf_counter() - self._since
+
+    def read(self) -> tuple[float, bool]:
+        """Seconds spent so far (the current stretch included) and whether compiling now."""
+        with self._lock:
+            ongoing = time.perf_counter() - self._since if self._depth else 0.0
+            return self._total_s + ongoing, self._depth > 0
+
+
+_COMPILE_CLOCK = _CompileClock()
+numba_event.register("numba:compiler_lock", _COMPILE_CLOCK)
+
+
 class _Watchdog:
-    """A timer that raises :class:`TimeLimitExceeded` in the thread that started it."""
+    """A timer that raises :class:`TimeLimitExceeded` in the thread that started it.
+
+    Time in numba's compiler (compiling or loading a kernel) does not count, and the
+    exception is never raised while numba compiles: an exception inside the compiler's
+    callbacks would leave numba unable to run the kernel afterwards.
+    """
 
     def __init__(self, limit_s: float):
         self.limit_s = limit_s
@@ -165,15 +208,26 @@ class _Watchdog:
         self._lock = threading.Lock()
         self._active = True
         self._exc = type("TimeLimitExceeded", (TimeLimitExceeded,), {"limit_s": limit_s})
-        self._timer = threading.Timer(limit_s, self._fire)
+        self._start = time.perf_counter()
+        self._compile_at_start, _ = _COMPILE_CLOCK.read()
+        self._arm(limit_s)
+
+    def _arm(self, delay_s: float) -> None:
+        self._timer = threading.Timer(delay_s, self._fire)
         self._timer.daemon = True
         self._timer.start()
 
     def _fire(self) -> None:
         with self._lock:
-            if self._active:
-                self.fired = True
-                _async_raise(self._thread_id, self._exc)
+            if not self._active:
+                return
+            compiled_s, compiling = _COMPILE_CLOCK.read()
+            used = time.perf_counter() - self._start - (compiled_s - self._compile_at_start)
+            if compiling or used < self.limit_s:
+                self._arm(COMPILE_POLL_S if compiling else self.limit_s - used)
+                return
+            self.fired = True
+            _async_raise(self._thread_id, self._exc)
 
     def stop(self) -> None:
         with self._lock:
@@ -190,7 +244,8 @@ def time_limit(limit_s: float | None) -> Iterator[_Watchdog | None]:
     Works in any thread (the main thread, a process-pool worker, a Dask worker thread):
     the exception is raised in the thread at its next Python bytecode, so a compiled
     integrator is stopped when its current segment (one excitation period) returns; a
-    segment is itself bounded by ``solver.max_steps``. ``None`` or ``inf``: no limit.
+    segment is itself bounded by ``solver.max_steps``. Time numba spends compiling or
+    loading kernels is not counted. ``None`` or ``inf``: no limit.
     """
     if limit_s is None or not math.isfinite(limit_s):
         yield None
