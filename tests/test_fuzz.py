@@ -384,6 +384,32 @@ def _damaged_results(folder: Path, static: Path) -> list[Path]:
     return out
 
 
+def _replaced(f, name: str, data) -> None:
+    del f[name]
+    f.create_dataset(name, data=data)
+
+
+def _damaged_sweeps(folder: Path, sweep: Path) -> list[Path]:
+    """Nervous-leg sweep files whose layout is broken (see tests/test_reliability_layouts.py
+    for every format)."""
+    variants = {"sweep_no_n_cases": lambda f: f.attrs.__delitem__("n_cases"),
+                "sweep_short_runs": lambda f: _replaced(f, "runs/relative_amplitude",
+                                                        np.zeros(2)),
+                "sweep_bad_grid": lambda f: _replaced(f, "relative_amplitude",
+                                                      np.zeros((1, 1, 1))),
+                "sweep_text_frequency": lambda f: _replaced(f, "frequency",
+                                                            np.array([b"x"])),
+                "sweep_no_runs": lambda f: f.__delitem__("runs")}  # fmt: skip
+    out = []
+    for name, damage in variants.items():
+        path = folder / f"{name}.h5"
+        path.write_bytes(sweep.read_bytes())
+        with h5py.File(path, "a") as f:
+            damage(f)
+        out.append(path)
+    return out
+
+
 @pytest.fixture(scope="module")
 def command_files(files, tmp_path_factory):
     d = tmp_path_factory.mktemp("commands")
@@ -403,6 +429,8 @@ def command_files(files, tmp_path_factory):
              "new_h5": str(d / "new.h5"), "new_png": str(d / "new.png"),
              "curves": str(curves)}  # fmt: skip
     for p in _damaged_results(d, d / "static.h5"):
+        paths[p.stem] = str(p)
+    for p in _damaged_sweeps(d, ROOT / "tests/data/golden_sweep.h5"):
         paths[p.stem] = str(p)
     return paths
 

@@ -3,9 +3,14 @@
 Reading: :func:`check_result_file` accepts only a regular file that starts with the HDF5
 signature, opens with h5py, carries a kneesim ``format`` attribute of the expected kind and
 holds no dataset of more than :data:`MAX_DATASET_ELEMENTS` elements (a crafted file with a
-huge declared shape is refused before anything is allocated). :func:`reading_result` turns
-what a damaged file can still raise while it is read (a missing dataset or attribute, a
-wrong type or shape) into one user error naming the file.
+huge declared shape is refused before anything is allocated) and matches the layout of its
+format (:func:`check_layout`: required attributes and datasets, their kinds and axes,
+stated size limits, run tables, dimension scales, time series). :func:`reading_result`
+turns what a damaged file can still raise while it is read into one user error naming
+the file.
+
+Failed writes: :func:`space_reserve` holds disk space while a command writes;
+:func:`rewrite_status` marks a result left ``running`` as failed once it is released.
 
 Writing: :func:`check_output` refuses an output path that is a directory, an input of the
 run, an existing file that is not a kneesim result of the same kind (unless ``force``), or
