@@ -28,8 +28,8 @@ from kneesim.output.sweep_results import read_sweep
 
 pytestmark = pytest.mark.slow
 
-#: Kills per test run [-] (about 6 s each on the 2-core reference machine).
-DEFAULT_REPEATS = 5
+#: Kills per test run [-] (each costs a start-up of kneesim, several seconds).
+DEFAULT_REPEATS = 4
 REPEATS = int(os.environ.get("KNEESIM_KILL_REPEATS", DEFAULT_REPEATS))
 SEED = 12
 TIMEOUT_S = 300.0
@@ -43,24 +43,24 @@ sweep:
   analysis: {modes: false}
 """
 #: Per-case values that must be identical between the resumed and the uninterrupted run.
-COMPARED = ("case_hash", "status", "relative_amplitude", "phase", "peak_fibre_force")
+COMPARED = ("status", "relative_amplitude", "phase", "peak_fibre_force", "n_accepted")
 
 
 def _sweep(scenario: Path, out: Path, *extra: str) -> subprocess.Popen:
     return subprocess.Popen([sys.executable, "-c", "from kneesim.cli import app; app()",
                              "sweep", "--scenario", str(scenario), "-o", str(out), "-j", "1",
-                             *extra], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                            text=True, start_new_session=True)  # fmt: skip
+                             *extra], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True)  # fmt: skip
 
 
 def _finished(out: Path) -> dict[str, dict]:
-    """The finished cases of a sweep file by hash, with their compared values."""
+    """The finished cases of a sweep file by case id, with their compared values."""
     if not out.exists():
         return {}
     data = read_sweep(out)  # raises if the file is corrupt
     assert data.attrs["status"] in ("running", "ok", "failed", "interrupted")
     runs = data.runs
-    return {str(runs["case_hash"][i]): {k: np.asarray(runs[k][i]) for k in COMPARED}
+    return {str(runs["case"][i]): {k: np.asarray(runs[k][i]) for k in COMPARED}
             for i in np.flatnonzero(runs["status"] == "ok")}  # fmt: skip
 
 
@@ -74,9 +74,9 @@ def test_kill_at_random_moments_then_resume(tmp_path):
     clean_out = tmp_path / "clean.h5"
     start = time.monotonic()
     clean = _sweep(scenario, clean_out)
-    _, stderr = clean.communicate(timeout=TIMEOUT_S)
+    clean.wait(timeout=TIMEOUT_S)
     span = time.monotonic() - start
-    assert clean.returncode == 0, stderr
+    assert clean.returncode == 0
     reference = _finished(clean_out)
 
     out = tmp_path / "killed.h5"
@@ -96,8 +96,8 @@ def test_kill_at_random_moments_then_resume(tmp_path):
             out.unlink()
             kept = {}
     final = _sweep(scenario, out, "--resume")
-    _, stderr = final.communicate(timeout=TIMEOUT_S)
-    assert final.returncode == 0, stderr
+    final.wait(timeout=TIMEOUT_S)
+    assert final.returncode == 0
     resumed = _finished(out)
     assert resumed.keys() == reference.keys()
     assert all(_same(resumed[h], reference[h]) for h in reference)

@@ -385,6 +385,11 @@ def _kind(ds: h5py.Dataset) -> str:
     return f"dtype {ds.dtype}"
 
 
+def _is_series(obj) -> bool:
+    """A 1-D ``time`` dataset (a sweep's grid of times per case is not one)."""
+    return isinstance(obj, h5py.Dataset) and obj.shape is not None and obj.ndim == 1
+
+
 class _Layout:
     """Checks of one open file; :meth:`fail` raises the one-line error naming the file."""
 
@@ -450,7 +455,7 @@ class _Layout:
         def visit(name: str, obj) -> int | None:
             if isinstance(obj, h5py.Dataset):
                 problems.extend(self._dataset_problems(name, obj))
-            elif isinstance(obj, h5py.Group) and isinstance(obj.get("time"), h5py.Dataset):
+            elif isinstance(obj, h5py.Group) and _is_series(obj.get("time")):
                 problems.extend(self._series_problems(obj))
             return 1 if problems else None
 
@@ -473,10 +478,7 @@ class _Layout:
 
     @staticmethod
     def _series_problems(group: h5py.Group) -> list[str]:
-        time = group["time"]
-        if time.shape is None or time.ndim != 1:
-            return [f"{group.name}/time is not a series"]
-        n = time.shape[0]
+        n = group["time"].shape[0]
         if n > MAX_SERIES_SAMPLES:
             return [f"{group.name}/time has {n} samples, more than the limit of "
                     f"{MAX_SERIES_SAMPLES}"]
@@ -489,7 +491,7 @@ class _Layout:
                                 f"{group.name}/time has {n}")
 
         for sub in group.values():
-            if isinstance(sub, h5py.Group) and "time" not in sub:
+            if isinstance(sub, h5py.Group) and not _is_series(sub.get("time")):
                 sub.visititems(lambda name, obj, sub=sub: visit(f"{sub.name.rsplit('/', 1)[1]}"
                                                                  f"/{name}", obj))
         return problems
