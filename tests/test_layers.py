@@ -29,6 +29,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("kneesim.exercises",),  # the exercise protocol, the exercises, the registry
     ("kneesim.study",),  # sweeps, executors, compare, calibration
     ("kneesim.runner",),  # load -> build -> solve -> write
+    ("kneesim.api",),  # the Python API: open_result, run, sweep (results as xarray)
     ("kneesim.cli", "kneesim.__main__"),  # commands
 )
 

@@ -41,8 +41,8 @@ from kneesim.output.hdf5 import (
     atomic_h5,
     open_for_reading,
     string_array,
-    write,
     write_dims,
+    write_flag,
     write_scale,
 )
 from kneesim.output.results import write_header
@@ -152,17 +152,24 @@ def create_case_sweep_file(path: Path, layout: CaseSweepLayout, header: dict, la
                         "strength fraction")  # fmt: skip
         runs = g.create_group("runs")
         n = len(cases)
-        write(runs, "case_id", string_array(c[0] for c in cases), "1")
-        write(runs, "hash", string_array(c[1] for c in cases), "1")
-        write(runs, "condition_index", np.array([c[2] for c in cases]), "1")
-        write(runs, "model_index", np.array([c[3] for c in cases]), "1")
-        write(runs, "status", string_array(["pending"] * n), "1")
-        write(runs, "message", string_array([""] * n), "1")
+        case = ("case",)
+        write_scale(runs, "case", string_array(c[0] for c in cases), "1", "case id")
+        write_dims(runs, "case_id", string_array(c[0] for c in cases), "1", case, "case id")
+        write_dims(runs, "hash", string_array(c[1] for c in cases), "1", case,
+                   "hash of the resolved inputs and kneesim version (--resume key)")
+        write_dims(runs, "condition_index", np.array([c[2] for c in cases]), "1", case,
+                   "index into condition")
+        write_dims(runs, "model_index", np.array([c[3] for c in cases]), "1", case,
+                   "index into model")
+        write_dims(runs, "status", string_array(["pending"] * n), "1", case,
+                   "ok | failed | pending")
+        write_dims(runs, "message", string_array([""] * n), "1", case, "why a case failed")
         for col in layout.run_columns:
-            write(runs, col.name, np.full(n, col.pending), col.units, col.description)
-        write(runs, "wall_time", np.full(n, np.nan), "s")
-        write(runs, "worker", string_array([""] * n), "1")
-        write(runs, "reused", np.zeros(n, dtype=np.int8), "1", "taken from --resume")
+            write_dims(runs, col.name, np.full(n, col.pending), col.units, case, col.description)
+        write_dims(runs, "wall_time", np.full(n, np.nan), "s", case, "wall time of the case")
+        write_dims(runs, "worker", string_array([""] * n), "1", case,
+                   "host:pid of the worker that ran the case")
+        write_flag(runs, "reused", np.zeros(n, dtype=bool), "taken from --resume", case)
         g.create_group("cases")
 
 

@@ -4,12 +4,14 @@ Layout of the group written by :func:`write_drawer` (``k`` displacements, ``n`` 
 every dataset has a ``units`` attribute; forces are global components on the tibia)::
 
     attrs: exercise="drawer", mode, gravity, standing, relax_rotation, relaxed_coordinates,
-           ligament_law, sign_convention, fibres, standing_evaluations
-    displacement                 (k,)    m       tibial origin along femoral AP, anterior +
-    femur_pose, standing_pose    (3,)    m, m, rad
-    tibia/pose                   (k, 3)  m, m, rad   anatomical-frame origin X, Y, theta
+           ligament_law, sign_convention, standing_evaluations
+    displacement                 (k,)    m       coordinate: tibial origin along femoral AP
+    fibre, component             coordinates: fibre names, "x", "y"
+    femur_position, standing_position  (2,)  m;  femur_angle, standing_angle  rad
+    tibia/pose_position          (k, 2)  m       anatomical-frame origin X, Y
+    tibia/pose_angle             (k,)    rad     anatomical-frame angle theta
     tibia/com                    (k, 2)  m
-    fibres/force                 (k, n)  N       magnitude            (attr columns)
+    fibres/force                 (k, n)  N       magnitude
     fibres/force_x, force_y      (k, n)  N       global X, Y components on the tibia
     fibres/moment                (k, n)  N m     about the tibial centre of mass
     fibres/length                (k, n)  m
@@ -39,7 +41,15 @@ import numpy as np
 
 from kneesim.errors import KneesimUserError
 from kneesim.model.knee import LIGAMENT_FIBRES
-from kneesim.output.hdf5 import open_for_reading, write
+from kneesim.output.hdf5 import open_for_reading
+from kneesim.output.layout import (
+    Coordinate,
+    Field,
+    component_coordinate,
+    fibre_coordinate,
+    pose_fields,
+    write_layout,
+)
 
 if TYPE_CHECKING:  # the exercise imports this module for its layout
     from kneesim.exercises.drawer import DrawerResult
@@ -53,10 +63,58 @@ FIBRE_LINESTYLES = ("-", "--", ":")
 PLOT_DPI = 120
 
 
+#: The drawer group (``displacement`` is the coordinate; ``fibre``, ``component``).
+DRAWER_LAYOUT = (
+    *pose_fields("femur", (), "fixed femur, anatomical frame", lambda r: r.femur_pose),
+    *pose_fields("standing", (), "tibia at zero displacement, anatomical frame",
+                 lambda r: r.standing_pose),
+    *pose_fields("tibia/pose", ("displacement",), "tibia anatomical frame",
+                 lambda r: r.tibia_pose),
+    Field("tibia/com", "m", ("displacement", "component"), "tibial centre of mass",
+          lambda r: r.tibia_com_m),
+    Field("fibres/force", "N", ("displacement", "fibre"), "fibre force magnitude",
+          lambda r: r.fibre_force_n),
+    Field("fibres/force_x", "N", ("displacement", "fibre"), "global X component on the tibia",
+          lambda r: r.fibre_force_x_n),
+    Field("fibres/force_y", "N", ("displacement", "fibre"), "global Y component on the tibia",
+          lambda r: r.fibre_force_y_n),
+    Field("fibres/moment", "N m", ("displacement", "fibre"),
+          "moment on the tibia about its CoM", lambda r: r.fibre_moment_nm),
+    Field("fibres/length", "m", ("displacement", "fibre"), "fibre length",
+          lambda r: r.fibre_length_m),
+    Field("fibres/strain", "1", ("displacement", "fibre"), "(L - L0) / L0",
+          lambda r: r.fibre_strain),
+    Field("ligament/force", "N", ("displacement", "component"), "sum of fibre forces on tibia",
+          lambda r: r.ligament_force_n),
+    Field("ligament/moment", "N m", ("displacement",),
+          "sum of fibre moments about the tibial centre of mass (thesis Fig. 15)",
+          lambda r: r.ligament_moment_nm),
+    Field("contact/force_on_tibia", "N", ("displacement", "component"),
+          "tibio-femoral contact force on the tibia", lambda r: r.contact_force_n),
+    Field("contact/area", "m^2", ("displacement",), "overlap area", lambda r: r.contact_area_m2),
+    Field("contact/point", "m", ("displacement", "component"), "force-weighted centroid",
+          lambda r: r.contact_point_m),
+    Field("contact/regions", "1", ("displacement",), "number of overlap lenses",
+          lambda r: r.contact_regions),
+    Field("contact/at_outline_end", "1", ("displacement",),
+          "an outline end lies inside the other bone (contact not modelled there)",
+          lambda r: r.contact_at_outline_end, flag=True),
+    Field("net/force", "N", ("displacement", "component"),
+          "resultant on the tibia: ligaments, contact (and gravity if on)",
+          lambda r: r.net_force_n),
+    Field("net/moment", "N m", ("displacement",),
+          "resultant moment on the tibia about its anatomical origin", lambda r: r.net_moment_nm),
+    Field("drawer_force", "N", ("displacement",),
+          "anterior-posterior force the hold applies at the tibial origin",
+          lambda r: r.drawer_force_n),
+    Field("evaluations", "1", ("displacement",), "residual evaluations per step",
+          lambda r: r.evaluations),
+)  # fmt: skip
+
+
 def write_drawer(group: h5py.Group, result: DrawerResult) -> None:
-    """Write a :class:`DrawerResult` into ``group`` (layout in the module docstring)."""
+    """Write a :class:`DrawerResult` into ``group`` (:data:`DRAWER_LAYOUT`)."""
     s = result.settings
-    names = ",".join(result.fibre_names)
     group.attrs.update({
         "exercise": "drawer", "mode": s.mode, "gravity": s.gravity,
         "standing": s.standing_pose_kind, "relax_rotation": s.relax_rotation,
@@ -64,43 +122,13 @@ def write_drawer(group: h5py.Group, result: DrawerResult) -> None:
         "ligament_law": "elastic, thesis Eqs. 35-37 (quasi-static: alpha = 1)",
         "sign_convention": "displacement > 0 anterior (+X); forces on the tibia, global axes "
         "(+X anterior, +Y proximal); moments counter-clockwise positive",
-        "fibres": names, "standing_evaluations": result.standing_evaluations,
+        "standing_evaluations": result.standing_evaluations,
     })  # fmt: skip
-    write(group, "displacement", result.displacement_m, "m",
-          "tibial origin displacement along the femoral AP axis, anterior positive")
-    write(group, "femur_pose", result.femur_pose, "m, m, rad", "fixed femur, X, Y, theta")
-    write(group, "standing_pose", result.standing_pose, "m, m, rad",
-          "tibia at zero displacement, anatomical-frame X, Y, theta")
-    write(group, "tibia/pose", result.tibia_pose, "m, m, rad", "anatomical-frame X, Y, theta")
-    write(group, "tibia/com", result.tibia_com_m, "m", "tibial centre of mass")
-    fib = group.require_group("fibres")
-    fib.attrs["names"] = names
-    for name, data, units, text in (
-        ("force", result.fibre_force_n, "N", "fibre force magnitude"),
-        ("force_x", result.fibre_force_x_n, "N", "global X component on the tibia"),
-        ("force_y", result.fibre_force_y_n, "N", "global Y component on the tibia"),
-        ("moment", result.fibre_moment_nm, "N m", "moment on the tibia about its CoM"),
-        ("length", result.fibre_length_m, "m", "fibre length"),
-        ("strain", result.fibre_strain, "1", "(L - L0) / L0"),
-    ):  # fmt: skip
-        write(fib, name, data, units, text, columns=names)
-    write(group, "ligament/force", result.ligament_force_n, "N", "sum of fibre forces on tibia")
-    write(group, "ligament/moment", result.ligament_moment_nm, "N m",
-          "sum of fibre moments about the tibial centre of mass (thesis Fig. 15)")
-    write(group, "contact/force_on_tibia", result.contact_force_n, "N",
-          "tibio-femoral contact force on the tibia")
-    write(group, "contact/area", result.contact_area_m2, "m^2", "overlap area")
-    write(group, "contact/point", result.contact_point_m, "m", "force-weighted centroid")
-    write(group, "contact/regions", result.contact_regions, "1", "number of overlap lenses")
-    write(group, "contact/at_outline_end", result.contact_at_outline_end.astype(np.int8), "1",
-          "1 where an outline end lies inside the other bone (contact not modelled there)")
-    write(group, "net/force", result.net_force_n, "N",
-          "resultant on the tibia: ligaments, contact (and gravity if on)")
-    write(group, "net/moment", result.net_moment_nm, "N m",
-          "resultant moment on the tibia about its anatomical origin")
-    write(group, "drawer_force", result.drawer_force_n, "N",
-          "anterior-posterior force the hold applies at the tibial origin")
-    write(group, "evaluations", result.evaluations, "1", "residual evaluations per step")
+    write_layout(group, result, DRAWER_LAYOUT, (
+        Coordinate("displacement", result.displacement_m, "m", "tibial origin displacement "
+                   "along the femoral AP axis, anterior positive"),
+        fibre_coordinate(result.fibre_names), component_coordinate(),
+    ))  # fmt: skip
 
 
 def _figure():
@@ -146,7 +174,7 @@ def _plot_fibres(g: h5py.Group, component: str, out: Path) -> Path:
     plt = _figure()
     d_mm = g["displacement"][:] * MM_PER_M
     data = g[f"fibres/force_{component}"]
-    names = str(data.attrs["columns"]).split(",")
+    names = list(g["fibre"].asstr()[:])
     fig, ax = plt.subplots(figsize=(8, 5))
     _shade_outline_end(ax, d_mm, g["contact/at_outline_end"][:].astype(bool))
     for i, name in enumerate(names):

@@ -3,13 +3,14 @@
 Layout of the group written by :func:`write_knee_extension` (``n`` samples; every dataset
 has a ``units`` attribute; forces are global components)::
 
-    attrs: exercise="knee_extension", reached_full_extension, status, message, fibres,
+    attrs: exercise="knee_extension", reached_full_extension, status, message,
            start_flexion_rad, preload_n, wall_time_s
-    time                        (n,)    s
+    time                        (n,)    s       coordinate; fibre, component: coordinates
     knee_flexion                (n,)    rad     theta_femur - theta_tibia (0 = full extension)
     patella_flexion             (n,)    rad     theta_femur - theta_patella
-    pose/femur, tibia, patella  (n, 3)  m, m, rad   centre-of-mass pose
-    fibres/force                (n, 10) N       ligament fibres (attr columns, Table 4 order)
+    pose/<body>_position        (n, 2)  m       centre of mass X, Y (femur, tibia, patella)
+    pose/<body>_angle           (n,)    rad     body angle theta
+    fibres/force                (n, 10) N       ligament fibres (Table 4 order)
     patellar_tendon/force       (n,)    N
     tf_contact/force            (n, 2)  N       on the femur
     tf_contact/magnitude        (n,)    N
@@ -47,7 +48,15 @@ from kneesim.model.kernel import (
     QF_WRAPPED,
 )
 from kneesim.model.knee import FIBRE_NAMES, LIGAMENT_FIBRES
-from kneesim.output.hdf5 import write
+from kneesim.output.hdf5 import write_dims
+from kneesim.output.layout import (
+    Coordinate,
+    Field,
+    component_coordinate,
+    fibre_coordinate,
+    pose_fields,
+    write_layout,
+)
 
 if TYPE_CHECKING:  # the exercise imports this module for its layout
     from kneesim.exercises.knee_extension import KneeExtensionResult
@@ -69,33 +78,57 @@ def _pair_sum(contact: np.ndarray, pairs: list[int]):
     return force, np.hypot(force[:, 0], force[:, 1]), point
 
 
+def _pair_field(name: str, pairs_of, on: str) -> tuple[Field, ...]:
+    def part(k):
+        return lambda r: _pair_sum(r.contact, pairs_of(r))[k]
+
+    return (
+        Field(f"{name}/force", "N", ("time", "component"), f"contact force {on}", part(0)),
+        Field(f"{name}/magnitude", "N", ("time",), "contact force magnitude", part(1)),
+        Field(f"{name}/point", "m", ("time", "component"),
+              "force-weighted centroid (NaN without contact)", part(2)),
+    )
+
+
+def extension_layout(bodies: tuple[str, ...]) -> tuple[Field, ...]:
+    """The knee-extension group (``time`` the coordinate; ``bodies`` the moving bodies)."""
+    nl = len(FIBRE_NAMES)
+    return (
+        Field("knee_flexion", "rad", ("time",), "theta_femur - theta_tibia (0 = full extension)",
+              lambda r: r.flexion_rad),
+        Field("patella_flexion", "rad", ("time",), "theta_femur - theta_patella",
+              lambda r: r.patella_flexion_rad),
+        *(f for b, body in enumerate(bodies) for f in pose_fields(
+            f"pose/{body}", ("time",), f"{body} centre-of-mass pose", lambda r, b=b: r.pose[:, b])),
+        Field("fibres/force", "N", ("time", "fibre"), "ligament fibre force",
+              lambda r: r.fibre[:, :nl, FIB_FORCE]),
+        Field("patellar_tendon/force", "N", ("time",), "patellar tendon force",
+              lambda r: r.fibre[:, nl, FIB_FORCE]),
+        *_pair_field("tf_contact", lambda r: [0], "on the femur"),
+        *_pair_field("pf_contact", lambda r: list(range(1, r.contact.shape[1])),
+                     "on the patella (trochlea + condyle pairs)"),
+        Field("quadriceps/force", "N", ("time",), "quadriceps force magnitude",
+              lambda r: r.quad[:, QF_FORCE]),
+        Field("quadriceps/wrapped", "1", ("time",), "quadriceps wrapped over the femur",
+              lambda r: r.quad[:, QF_WRAPPED], flag=True),
+        Field("quadriceps/wrap_point", "m", ("time", "component"),
+              "tangent point (the origin when not wrapped)",
+              lambda r: r.quad[:, [QF_WRAP_X, QF_WRAP_Y]]),
+    )  # fmt: skip
+
+
 def write_knee_extension(g: h5py.Group, r: KneeExtensionResult, smoothing_span: float | None):
-    """Write one extension run into ``g`` (layout in the module docstring)."""
+    """Write one extension run into ``g`` (:func:`extension_layout`)."""
     g.attrs["exercise"] = "knee_extension"
     g.attrs["reached_full_extension"] = bool(r.reached_full_extension)
     g.attrs["status"], g.attrs["message"] = r.status, r.message
-    g.attrs["fibres"] = ",".join(FIBRE_NAMES)
     g.attrs["start_flexion_rad"] = r.equilibrium.flexion_rad
     g.attrs["preload_n"] = r.equilibrium.preload_n
     g.attrs["release_s"] = r.settings.release_s  # withdrawal of the starting support [s]
     g.attrs["wall_time_s"] = r.stats.get("wall_time_s", np.nan)
-    write(g, "time", r.time_s, "s")
-    write(g, "knee_flexion", r.flexion_rad, "rad", "theta_femur - theta_tibia")
-    write(g, "patella_flexion", r.patella_flexion_rad, "rad", "theta_femur - theta_patella")
-    for b, body in enumerate(r.model.body_names):
-        write(g, f"pose/{body}", r.pose[:, b], "m, m, rad", "centre-of-mass pose")
-    nl = len(FIBRE_NAMES)
-    write(g, "fibres/force", r.fibre[:, :nl, FIB_FORCE], "N", columns=",".join(FIBRE_NAMES))
-    write(g, "patellar_tendon/force", r.fibre[:, nl, FIB_FORCE], "N")
-    for name, pairs, on in (("tf_contact", [0], "on the femur"),
-                            ("pf_contact", list(range(1, r.contact.shape[1])), "on the patella")):
-        force, magnitude, point = _pair_sum(r.contact, pairs)
-        write(g, f"{name}/force", force, "N", on)
-        write(g, f"{name}/magnitude", magnitude, "N")
-        write(g, f"{name}/point", point, "m", "force-weighted centroid")
-    write(g, "quadriceps/force", r.quad[:, QF_FORCE], "N")
-    write(g, "quadriceps/wrapped", r.quad[:, QF_WRAPPED], "1", "1 while wrapped")
-    write(g, "quadriceps/wrap_point", r.quad[:, [QF_WRAP_X, QF_WRAP_Y]], "m")
+    write_layout(g, r, extension_layout(tuple(r.model.body_names)), (
+        Coordinate("time", r.time_s, "s", "time"), fibre_coordinate(), component_coordinate(),
+    ))  # fmt: skip
     if smoothing_span is not None:
         s = g.create_group("smoothed")
         s.attrs["method"] = "robust LOESS (local quadratic, tricube, bisquare), against time"
@@ -105,7 +138,9 @@ def write_knee_extension(g: h5py.Group, r: KneeExtensionResult, smoothing_span: 
             data = g[name][:]
             cols = data.reshape(len(data), -1)
             out = np.column_stack([robust_loess(r.time_s, c, smoothing_span) for c in cols.T])
-            write(s, name, out.reshape(data.shape), g[name].attrs["units"], "smoothed")
+            dims = [d[0].name.rsplit("/", 1)[-1] for d in g[name].dims]
+            write_dims(s, name, out.reshape(data.shape), g[name].attrs["units"], dims,
+                       f"{g[name].attrs['long_name']}, smoothed (robust LOESS)")
 
 
 def plot_knee_extension(g: h5py.Group, base: Path) -> list[Path]:
@@ -117,7 +152,7 @@ def plot_knee_extension(g: h5py.Group, base: Path) -> list[Path]:
 
     flex = np.rad2deg(g["knee_flexion"][:])
     smoothed = g.get("smoothed")
-    fibres = g["fibres/force"].attrs["columns"].split(",")
+    fibres = list(g["fibre"].asstr()[:])
     figures = [
         ("quadriceps", "quadriceps force [N]", [("quadriceps", "quadriceps/force", None)]),
         ("patella_flexion", "patellar flexion [deg]",

@@ -23,17 +23,41 @@ from kneesim.errors import KneesimUserError
 FORMAT_VERSION = "1"
 
 
+#: The conventions the result files follow (attribute ``Conventions`` of every file):
+#: CF metadata where it fits (``units``, ``long_name``, ``flag_values``/``flag_meanings``),
+#: netCDF-4 dimension scales for named dimensions.
+CONVENTIONS = "CF-1.10"
+#: How a flag (yes/no per sample) is stored in every file: int8 0/1 with CF flag attributes.
+FLAG_VALUES = np.array([0, 1], dtype=np.int8)
+FLAG_MEANINGS = "false true"
+
+
 def write(group: h5py.Group, name: str, data, units: str, description: str = "", **attrs):
-    """Create dataset ``name`` with a ``units`` attribute (use ``"1"`` for dimensionless)."""
+    """Create dataset ``name`` with ``units`` (``"1"`` if dimensionless) and ``long_name``.
+
+    One unit per dataset: a vector of mixed units (position and angle) is written as
+    separate datasets. Booleans are stored as flags (int8 0/1, CF ``flag_values``).
+    """
+    if "," in units:
+        raise ValueError(f"{name}: one unit per dataset, got {units!r}; split the components")
     data = np.asarray(data)
+    if data.dtype == np.bool_:
+        data = data.astype(np.int8)
+        attrs = {"flag_values": FLAG_VALUES, "flag_meanings": FLAG_MEANINGS, **attrs}
     kwargs = {"compression": "gzip", "compression_opts": 4} if data.size > 1024 else {}
     ds = group.create_dataset(name, data=data, **kwargs)
     ds.attrs["units"] = units
+    ds.attrs["long_name"] = description or name.rsplit("/", 1)[-1].replace("_", " ")
     if description:
         ds.attrs["description"] = description
     for key, value in attrs.items():
         ds.attrs[key] = value
     return ds
+
+
+def write_flag(group: h5py.Group, name: str, data, description: str = "", scales=()):
+    """A yes/no series as every kneesim file stores flags (int8 0/1, CF flag attributes)."""
+    return write_dims(group, name, np.asarray(data).astype(bool), "1", scales, description)
 
 
 def string_array(values) -> np.ndarray:
@@ -48,18 +72,39 @@ def write_scale(group: h5py.Group, name: str, values, units: str, description: s
     return ds
 
 
+def find_scale(group: h5py.Group, dim: str) -> h5py.Dataset:
+    """The dimension scale ``dim`` of ``group`` or of its nearest ancestor holding one.
+
+    netCDF-4 readers (xarray with h5netcdf) see the dimensions of every ancestor group.
+    """
+    g = group
+    while True:
+        ds = g.get(dim)
+        if isinstance(ds, h5py.Dataset) and ds.is_scale:
+            return ds
+        if g.name == "/":
+            raise KeyError(f"no dimension scale {dim!r} in {group.name} or above")
+        g = g.parent
+
+
 def write_dims(group: h5py.Group, name: str, data, units: str, scales, description: str = "",
                     **attrs):  # fmt: skip
-    """A dataset whose axes hang on the dimension-scale datasets ``scales``, in order."""
+    """A dataset whose axes hang on the dimension scales ``scales``, in order.
+
+    A scale is a dataset, or a dimension name looked up in the dataset's group and its
+    ancestors (:func:`find_scale`).
+    """
     ds = write(group, name, data, units, description, **attrs)
+    home = ds.parent
     for axis, scale in enumerate(scales):
-        ds.dims[axis].attach_scale(scale)
+        ds.dims[axis].attach_scale(find_scale(home, scale) if isinstance(scale, str) else scale)
     return ds
 
 
 def write_text(group: h5py.Group, name: str, text: str, description: str = ""):
     ds = group.create_dataset(name, data=text, dtype=h5py.string_dtype())
     ds.attrs["units"] = "1"
+    ds.attrs["long_name"] = description or name
     if description:
         ds.attrs["description"] = description
     return ds

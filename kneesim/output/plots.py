@@ -24,7 +24,7 @@ def plot_time_response(case: h5py.Group, title: str, out: Path) -> Path:
     """Femur CoM Y and ankle Y against time, both relative to their starting value."""
     plt = _figure()
     t = case["time"][:]
-    femur_y = case["pose/femur"][:, 1]
+    femur_y = case["pose/femur_position"][:, 1]
     ankle_y = case["ankle/position"][:, 1]
     fig, ax = plt.subplots(figsize=(8, 4.5))
     ax.plot(t, (ankle_y - ankle_y[0]) * MM_PER_M, color="0.5", lw=1, label="ankle Y")

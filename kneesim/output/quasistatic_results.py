@@ -38,37 +38,27 @@ Plots read the file only (matplotlib, Agg backend).
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import replace
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import h5py
 import numpy as np
 
 from kneesim.anatomy import LIGAMENT_FIBRES
 from kneesim.output.drawer_results import FIBRE_LINESTYLES, LIGAMENT_COLOURS
-from kneesim.output.hdf5 import string_array, write_dims, write_scale
-
-if TYPE_CHECKING:  # the exercises import this module for their layouts
-    pass
+from kneesim.output.layout import (
+    Coordinate,
+    Field,
+    component_coordinate,
+    fibre_coordinate,
+    renamed,
+    write_layout,
+)
 
 PASSIVE_FLEXION_GROUP = "passive_flexion"
 LAXITY_GROUP = "laxity"
 MM_PER_M = 1e3
 PLOT_DPI = 120
-COMPONENTS = ("x", "y")
-
-
-@dataclass(frozen=True)
-class Field:
-    """One dataset of a layout: where, in what unit, along which dimensions, from what."""
-
-    path: str
-    units: str
-    dims: tuple[str, ...]
-    description: str
-    get: Callable[[object], np.ndarray]
 
 
 def _fibre_fields(step: str) -> tuple[Field, ...]:
@@ -125,25 +115,9 @@ LAXITY_LAYOUT = (
 )  # fmt: skip
 
 
-def write_layout(group: h5py.Group, result, layout, coordinates: dict) -> None:
-    """Write every field of ``layout`` with its dimension scales.
-
-    ``coordinates`` maps each dimension name to ``(values, units, description)``.
-    """
-    scales = {}
-    for dim, (values, units, text) in coordinates.items():
-        scales[dim] = write_scale(group, dim, values, units, text)
-    for field in layout:
-        write_dims(group, field.path, field.get(result), field.units,
-                   [scales[d] for d in field.dims], field.description)  # fmt: skip
-
-
-def _coordinates(step: str, values, units: str, text: str, fibres) -> dict:
-    return {
-        step: (values, units, text),
-        "fibre": (string_array(fibres), "1", "fibre name (Table 4 order)"),
-        "component": (string_array(COMPONENTS), "1", "vector component"),
-    }
+def _coordinates(step: str, values, units: str, text: str, fibres) -> tuple[Coordinate, ...]:
+    return (Coordinate(step, values, units, text), fibre_coordinate(fibres),
+            component_coordinate())  # fmt: skip
 
 
 def write_passive_flexion(group: h5py.Group, result) -> None:
@@ -171,13 +145,8 @@ def write_laxity(group: h5py.Group, result) -> None:
     })  # fmt: skip
     coords = _coordinates("step", result.force_n, "N", "applied force, anterior positive",
                           result.fibre_names)  # fmt: skip
-    coords["force"] = coords.pop("step")
-    write_layout(group, result, _renamed(LAXITY_LAYOUT, "step", "force"), coords)
-
-
-def _renamed(layout, old: str, new: str):
-    return tuple(Field(f.path, f.units, tuple(new if d == old else d for d in f.dims),
-                       f.description, f.get) for f in layout)  # fmt: skip
+    coords = (replace(coords[0], name="force"), *coords[1:])
+    write_layout(group, result, renamed(LAXITY_LAYOUT, "step", "force"), coords)
 
 
 # ------------------------------------------------------------------------------------------

@@ -19,7 +19,9 @@ provenance; text datasets ``scenario`` (resolved sweep YAML) and ``parameters``)
     ``history`` to ``<file stem>.histories/<case hash>.h5`` (written atomically on its own,
     so the main file stays small and cheap to rewrite after every case).
 ``/conditions/<kk>``: label, deficiencies, hash, status; ``equilibrium`` (as in single runs).
-``/analysis/resonance``: peaks table (dimension ``peak``) and ``peak_frequency``,
+``/analysis/resonance``: every peak, ``peaks_frequency``, ``peaks_height``,
+    ``peaks_grid_frequency``, ``peaks_grid_height``, ``peaks_prominence``, ``peaks_at_edge``
+    (condition, model, peak; by frequency, NaN past the last), and ``peak_frequency``,
     ``peak_height`` (condition, model): the highest interior peak (NaN if none).
 ``/analysis/modes``: ``natural_frequency``, ``damped_frequency`` [Hz], ``damping_ratio``,
     ``oscillatory`` (condition, model, linearisation, mode).
@@ -45,14 +47,24 @@ from kneesim.analysis.modes import LINEARISATIONS, ModalAnalysis
 from kneesim.errors import KneesimUserError
 from kneesim.model.knee import FIBRE_NAMES
 from kneesim.output.hdf5 import (
+    CONVENTIONS,
     FORMAT_VERSION,
     atomic_h5,
     has_format,
     open_for_reading,
     string_array,
-    write,
     write_dims,
+    write_flag,
     write_scale,
+)
+from kneesim.output.layout import (
+    Coordinate,
+    Field,
+    component_coordinate,
+    fibre_coordinate,
+    label_coordinate,
+    pose_fields,
+    write_layout,
 )
 from kneesim.output.results import write_equilibrium, write_header
 
@@ -95,23 +107,44 @@ GRID_VARIABLES = (
 )  # fmt: skip
 
 
-#: History datasets of a case (path in the case group, units, description); the layout of
-#: single-run case groups, so the nervous leg's time-response plot reads them.
-HISTORY_UNITS = {
-    "time": ("s", "sample times"),
-    "generalized_coordinates": ("rad", "bone rotations"),
-    "generalized_velocities": ("rad/s", "bone angular velocities"),
-    "pose/femur": ("m, m, rad", "CoM X, Y and angle theta"),
-    "pose/tibia": ("m, m, rad", "CoM X, Y and angle theta"),
-    "ankle/position": ("m", "driven ankle pin"),
-    "ankle/reaction": ("N", "force of the ankle pin on the tibia"),
-    "hip/reaction": ("N", "force of the hip pin on the femur"),
-    "fibres/force": ("N", "fibre force, Table 4 order"),
-    "fibres/strain_rate": ("1/s", "fibre strain rate"),
-    "fibres/alpha": ("1", "viscoelastic factor"),
-    "contact/tibiofemoral/force": ("N", "contact force on the femur"),
-    "contact/tibiofemoral/area": ("m^2", "overlap area"),
-}
+#: History datasets of a case stored with ``--save-histories``: the dictionary the worker
+#: hands over (keys as :data:`HISTORY_KEYS`) declared as a layout, in the single-run case
+#: layout's names, so the nervous leg's time-response plot reads both.
+HISTORY_KEYS = ("time", "generalized_coordinates", "generalized_velocities", "pose/femur",
+                "pose/tibia", "ankle/position", "ankle/reaction", "hip/reaction",
+                "fibres/force", "fibres/strain_rate", "fibres/alpha",
+                "contact/tibiofemoral/force", "contact/tibiofemoral/area")  # fmt: skip
+#: Generalised coordinates of the nervous leg: the two pinned bones rotate.
+NERVOUS_LEG_COORDINATES = ("femur.theta", "tibia.theta")
+
+
+def _key(name: str):
+    return lambda h: h[name]
+
+
+HISTORY_LAYOUT = (
+    Field("generalized_coordinates", "rad", ("time", "coordinate"), "bone rotations",
+          _key("generalized_coordinates")),
+    Field("generalized_velocities", "rad/s", ("time", "coordinate"), "bone angular velocities",
+          _key("generalized_velocities")),
+    *pose_fields("pose/femur", ("time",), "femur centre-of-mass pose", _key("pose/femur")),
+    *pose_fields("pose/tibia", ("time",), "tibia centre-of-mass pose", _key("pose/tibia")),
+    Field("ankle/position", "m", ("time", "component"), "driven ankle pin",
+          _key("ankle/position")),
+    Field("ankle/reaction", "N", ("time", "component"), "force of the ankle pin on the tibia",
+          _key("ankle/reaction")),
+    Field("hip/reaction", "N", ("time", "component"), "force of the hip pin on the femur",
+          _key("hip/reaction")),
+    Field("fibres/force", "N", ("time", "fibre"), "fibre force", _key("fibres/force")),
+    Field("fibres/strain_rate", "1/s", ("time", "fibre"), "fibre strain rate",
+          _key("fibres/strain_rate")),
+    Field("fibres/alpha", "1", ("time", "fibre"), "viscoelastic factor alpha",
+          _key("fibres/alpha")),
+    Field("contact/tibiofemoral/force", "N", ("time", "component"),
+          "tibio-femoral contact force on the femur", _key("contact/tibiofemoral/force")),
+    Field("contact/tibiofemoral/area", "m^2", ("time",), "overlap area",
+          _key("contact/tibiofemoral/area")),
+)  # fmt: skip
 
 
 @dataclass
@@ -215,8 +248,8 @@ def _write_coordinates(f: h5py.File, layout: SweepLayout) -> None:
     nan = np.full(layout.shape, np.nan)
     for _, name, units, description in GRID_VARIABLES:
         write_dims(f, name, nan, units, dims, description)
-    write_dims(f, "steady_state_reached", np.zeros(layout.shape, dtype=np.int8), "1", dims,
-         "steady state reached (0/1)")  # fmt: skip
+    write_flag(f, "steady_state_reached", np.zeros(layout.shape, dtype=bool),
+               "steady state reached", dims)
     write_dims(f, "status", np.zeros(layout.shape, dtype=np.int8), "1", dims, "case status",
          flag_values=np.array(list(STATUS_CODES.values()), dtype=np.int8),
          flag_meanings=" ".join(STATUS_CODES))  # fmt: skip
@@ -240,7 +273,9 @@ def _write_run_table(f: h5py.File, layout: SweepLayout) -> None:
     for attr, name, units, description in RUN_COLUMNS:
         if attr in ("status", "message", "worker"):
             data = string_array(["pending" if attr == "status" else ""] * n)
-        elif attr.startswith("n_") or attr == "steady_state_reached":
+        elif attr == "steady_state_reached":
+            data = np.zeros(n, dtype=bool)  # a flag, as in every kneesim file
+        elif attr.startswith("n_"):
             data = np.zeros(n, dtype=np.int64)
         else:
             data = np.full(n, np.nan)
@@ -248,7 +283,7 @@ def _write_run_table(f: h5py.File, layout: SweepLayout) -> None:
     write_dims(runs, "peak_fibre_force", np.full((n, len(FIBRE_NAMES)), np.nan), "N",
                (case, fibre),
          "largest force per fibre, whole run")  # fmt: skip
-    write_dims(runs, "reused", np.zeros(n, dtype=np.int8), "1", (case,), "taken from --resume")
+    write_flag(runs, "reused", np.zeros(n, dtype=bool), "taken from --resume", (case,))
 
 
 def _update_counts(f: h5py.File) -> None:
@@ -281,15 +316,20 @@ def write_cases(path: Path, layout: SweepLayout, records: list[CaseRecord],
         for r in records:
             _write_case(f, layout, r, reused, history_path(path, r.hash))
         _update_counts(f)
+#: Units and description of every stored history dataset, by its path in the history file.
+HISTORY_UNITS = {"time": ("s", "time"),
+                 **{f.path: (f.units, f.description) for f in HISTORY_LAYOUT}}
 
 
 def _write_history(target: Path, histories: dict[str, np.ndarray]) -> None:
     with atomic_h5(target) as h:
         h.attrs["format"] = "kneesim-case-history"
-        for name, data in histories.items():
-            units, description = HISTORY_UNITS[name]
-            write(h, name, data, units, description)
-        h["fibres"].attrs["names"] = ",".join(FIBRE_NAMES)
+        h.attrs["Conventions"] = CONVENTIONS
+        write_layout(h, histories, HISTORY_LAYOUT, (
+            Coordinate("time", histories["time"], "s", "time"), fibre_coordinate(),
+            component_coordinate(),
+            label_coordinate("coordinate", NERVOUS_LEG_COORDINATES, "generalised coordinate"),
+        ))  # fmt: skip
 
 
 def _write_case(f: h5py.File, layout: SweepLayout, r: CaseRecord, reused: bool,
@@ -321,9 +361,12 @@ def _write_case(f: h5py.File, layout: SweepLayout, r: CaseRecord, reused: bool,
         "solver_n_accepted": r.n_accepted, "solver_n_rejected": r.n_rejected,
         "solver_wall_time_s": r.wall_time_s, "worker": r.worker, "reused": reused,
     })  # fmt: skip
-    write(g, "period_amplitude", r.period_amplitudes_m, "m",
-          "half peak-to-peak femur CoM Y per period after the ramp")  # fmt: skip
-    write(g, "peak_fibre_force", r.peak_fibre_force_n, "N", fibres=",".join(FIBRE_NAMES))
+    write_scale(g, "period", np.arange(len(r.period_amplitudes_m), dtype=np.int64), "1",
+                "period number after the excitation ramp")  # fmt: skip
+    write_dims(g, "period_amplitude", r.period_amplitudes_m, "m", ("period",),
+               "half peak-to-peak femur CoM Y per period after the ramp")  # fmt: skip
+    write_dims(g, "peak_fibre_force", r.peak_fibre_force_n, "N", ("fibre",),
+               "largest force per fibre, whole run")
     if history.is_file():
         g["history"] = h5py.ExternalLink(os.path.relpath(history, Path(f.filename).parent), "/")
 
@@ -350,16 +393,39 @@ def write_analysis(path: Path, layout: SweepLayout, peaks: list[dict],
         _write_modes(f.create_group("analysis/modes"), layout, modes, primary, dims)
 
 
+#: Columns of the resonance peaks table: key in a peak record, dataset name, units, text.
+PEAK_COLUMNS = (
+    ("frequency_hz", "peaks_frequency", "Hz", "peak frequency (quadratic interpolation)"),
+    ("height", "peaks_height", "1", "peak relative amplitude (interpolated)"),
+    ("grid_frequency_hz", "peaks_grid_frequency", "Hz", "frequency of the highest grid point"),
+    ("grid_height", "peaks_grid_height", "1", "relative amplitude at that grid point"),
+    ("prominence", "peaks_prominence", "1", "peak prominence"),
+)  # fmt: skip
+
+
 def _write_peak_table(res: h5py.Group, peaks: list[dict]) -> None:
-    peak = write_scale(res, "peak", np.arange(len(peaks), dtype=np.int64), "1", "peak number")
-    columns = (("condition", "1"), ("model", "1"), ("frequency_hz", "Hz"), ("height", "1"),
-               ("grid_frequency_hz", "Hz"), ("grid_height", "1"), ("prominence", "1"),
-               ("at_edge", "1"))  # fmt: skip
-    for name, units in columns:
-        values = [p[name] for p in peaks]
-        data = string_array(values) if name in ("condition", "model") else np.asarray(
-            values, dtype=np.int8 if name == "at_edge" else float)
-        write_dims(res, name.removesuffix("_hz"), data, units, (peak,))
+    """Peaks by (condition, model, peak), in order of frequency; NaN past the last peak.
+
+    So ``open_result(path)["analysis/resonance"].sel(condition="intact")`` selects a
+    condition's peaks.
+    """
+    shape = (len(res.parent.parent["condition"]), len(res.parent.parent["model"]))
+    cells: dict[tuple[int, int], list[dict]] = {}
+    for p in sorted(peaks, key=lambda p: p["frequency_hz"]):
+        cells.setdefault((p["condition_index"], p["model_index"]), []).append(p)
+    n_peaks = max((len(v) for v in cells.values()), default=0)
+    write_scale(res, "peak", np.arange(n_peaks, dtype=np.int64), "1",
+                "peak number, by frequency")  # fmt: skip
+    dims = ("condition", "model", "peak")
+    for key, name, units, text in PEAK_COLUMNS:
+        data = np.full((*shape, n_peaks), np.nan)
+        for (c, m), cell in cells.items():
+            data[c, m, :len(cell)] = [p[key] for p in cell]
+        write_dims(res, name, data, units, dims, text)
+    edge = np.zeros((*shape, n_peaks), dtype=bool)
+    for (c, m), cell in cells.items():
+        edge[c, m, :len(cell)] = [bool(p["at_edge"]) for p in cell]
+    write_flag(res, "peaks_at_edge", edge, "peak at the edge of the frequency grid", dims)
 
 
 def _write_modes(g: h5py.Group, layout: SweepLayout, modes: dict, primary: str, dims) -> None:
