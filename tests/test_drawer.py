@@ -260,8 +260,9 @@ def test_write_and_plot_round_trip(knee, intact, tmp_path):
         np.testing.assert_array_equal(g["fibres/force_y"][:], r.fibre_force_y_n)
         np.testing.assert_array_equal(g["ligament/moment"][:], r.ligament_moment_nm)
         np.testing.assert_array_equal(g["contact/force_on_tibia"][:], r.contact_force_n)
-        np.testing.assert_array_equal(g["tibia/pose"][:], r.tibia_pose)
-        assert g["fibres/force"].attrs["columns"].split(",")[:2] == ["ACLant", "ACLpos"]
+        np.testing.assert_array_equal(g["tibia/pose_position"][:], r.tibia_pose[:, :2])
+        np.testing.assert_array_equal(g["tibia/pose_angle"][:], r.tibia_pose[:, 2])
+        assert list(g["fibre"].asstr()[:2]) == ["ACLant", "ACLpos"]
         assert g["ligament/moment"].attrs["units"] == "N m"
         from_group = plot_drawer(g, tmp_path / "group")
     assert missing == []

@@ -45,7 +45,8 @@ def test_inputs_and_provenance_are_embedded(result):
         case = f["cases/case_000"]
         assert case.attrs["solver_n_rhs"] > 0 and case.attrs["solver_wall_time_s"] > 0
         assert case["fibres/force"].shape[1] == 10
-        assert case["fibres/force"].attrs["columns"].split(",")[0] == "ACLant"
+        assert case["fibre"].asstr()[0] == "ACLant"  # the fibre coordinate
+        assert case["fibres/force"].dims[1][0] == case["fibre"]
 
 
 def test_history_is_consistent(result):

@@ -168,7 +168,7 @@ def test_histories_plots_and_the_run_integration(tmp_path):
     with h5py.File(out, "r") as f:
         history = f["cases/case_0000/history"]
         assert history["time"].attrs["units"] == "s"
-        assert history["pose/femur"].shape[1] == 3
+        assert history["pose/femur_position"].shape[1] == 2
     plotted = CliRunner().invoke(app, ["plot", str(out), "-o", str(tmp_path / "fig.png")])
     assert plotted.exit_code == 0
     pngs = sorted(p.name for p in tmp_path.glob("fig*.png"))

@@ -5,10 +5,10 @@
 compare); both register on the one application of :mod:`kneesim.cli.app`.
 """
 
-from kneesim.cli import commands, study
+from kneesim.cli import commands, report, study
 from kneesim.cli.app import app
 
-__all__ = ["app", "commands", "main", "study"]
+__all__ = ["app", "commands", "main", "report", "study"]
 
 
 def main() -> None:  # pragma: no cover - console-script entry

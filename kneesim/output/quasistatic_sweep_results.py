@@ -47,8 +47,8 @@ from kneesim.output.case_sweep_results import (
     same_points,
 )
 from kneesim.output.hdf5 import open_for_reading, string_array
+from kneesim.output.layout import COMPONENTS
 from kneesim.output.quasistatic_results import (
-    COMPONENTS,
     LAXITY_LAYOUT,
     MM_PER_M,
     PASSIVE_FLEXION_LAYOUT,
