@@ -63,8 +63,8 @@ SINGLE_RUN = ("relative_amplitude", "harmonic_relative_amplitude", "phase",
 #: Per-case values of a knee-extension sweep that are compared.
 EXTENSION_VALUES = ("t_end_s", "peak_ACL_n", "peak_PCL_n", "peak_tf_n", "peak_pf_n")
 #: Seated-equilibrium datasets compared (nervous-leg and static-equilibrium runs).
-EQUILIBRIUM_VALUES = ("femur_pose", "tibia_pose", "hip_reaction", "ankle_reaction",
-                      "contact_force", "fibre_force")  # fmt: skip
+EQUILIBRIUM_VALUES = ("femur_position", "femur_angle", "tibia_position", "tibia_angle",
+                      "hip_reaction", "ankle_reaction", "contact_force", "fibre_force")  # fmt: skip
 #: Drawer datasets compared per displacement (columns: fibres or X, Y).
 DRAWER_VALUES = ("fibres/force", "ligament/moment", "contact/force_on_tibia", "drawer_force")
 #: Knee-extension series whose peak is compared.
