@@ -11,6 +11,16 @@ median absolute residual, multiply the tricube weights in the next fit (Clevelan
 J. Am. Stat. Assoc. 74:829-836; points beyond six median absolute deviations get zero
 weight, as the thesis describes rloess in section 6.4). The span is a fraction of the
 points (the thesis used 0.3).
+
+Bias. A local quadratic reproduces a quadratic exactly, but it flattens sharper peaks and
+spreads a force into its neighbours: smoothed across the instant a fibre goes slack, a force
+that is zero in the raw series becomes non-zero (the ACL of the knee extension, smoothed
+with span 0.3 over the whole run, carried force at 75-62 degrees where the raw force is 0,
+and the tibio-femoral peak dropped from 850 to 745 N). :func:`robust_loess_on_support`
+smooths a tension-only series only where it is non-zero (each stretch on its own, with the
+same number of points per local fit), so zero stays zero, nothing turns negative, and the
+remaining bias is the flattening of peaks within a stretch
+(``tests/test_plots.py`` measures it on a pulse of known shape).
 """
 
 from __future__ import annotations
@@ -61,7 +71,17 @@ def robust_loess(x, y, span: float = 0.3, iterations: int = ROBUST_ITERATIONS) -
     n = len(x)
     if n < 3:
         return y.copy()
-    q = min(max(int(np.ceil(span * n)), 3), n)
+    return _robust_fit(x, y, _points_per_fit(span, n), iterations)
+
+
+def _points_per_fit(span: float, n: int) -> int:
+    """Points in each local fit: ``ceil(span n)``, at least 3, at most ``n``."""
+    return min(max(int(np.ceil(span * n)), 3), n)
+
+
+def _robust_fit(x: np.ndarray, y: np.ndarray, q: int, iterations: int) -> np.ndarray:
+    n = len(x)
+    q = min(q, n)
     robust = np.ones(n)
     fit = _local_quadratic(x, y, robust, q)
     for _ in range(iterations):
@@ -73,3 +93,30 @@ def robust_loess(x, y, span: float = 0.3, iterations: int = ROBUST_ITERATIONS) -
         robust = np.where(np.abs(r) < 1.0, (1.0 - r * r) ** 2, 0.0)
         fit = _local_quadratic(x, y, robust, q)
     return fit
+
+
+def robust_loess_on_support(x, y, span: float = 0.3,
+                            iterations: int = ROBUST_ITERATIONS) -> np.ndarray:  # fmt: skip
+    """Robust LOESS of a non-negative series (a tension, a contact force) on its support.
+
+    Each contiguous stretch where ``y > 0`` is smoothed on its own with the number of
+    points per fit that ``span`` gives over the whole series (:func:`robust_loess`); a
+    stretch shorter than 3 points is kept as it is; samples where ``y == 0`` stay exactly
+    0, and the result is clipped at 0 (a tension-only quantity cannot turn negative).
+    """
+    x = np.asarray(x, dtype=float)
+    y = np.asarray(y, dtype=float)
+    if not 0.0 < span <= 1.0:
+        raise ValueError(f"span must be in (0, 1], got {span}")
+    if np.any(y < 0):
+        raise ValueError("robust_loess_on_support is for non-negative series")
+    q = _points_per_fit(span, len(y))
+    out = np.zeros_like(y)
+    positive = y > 0
+    edges = np.flatnonzero(np.diff(np.concatenate(([0], positive.astype(np.int8), [0]))))
+    for start, stop in zip(edges[::2], edges[1::2], strict=True):
+        if stop - start < 3:
+            out[start:stop] = y[start:stop]
+        else:
+            out[start:stop] = _robust_fit(x[start:stop], y[start:stop], q, iterations)
+    return np.maximum(out, 0.0)

@@ -29,7 +29,14 @@ from kneesim.model.integrate import SolverOptions, integrate
 from kneesim.model.kernel import excitation
 from kneesim.model.knee import KneeModel
 from kneesim.model.record import record_details, record_poses
-from kneesim.output.plots import MM_PER_M, plot_frequency_response, plot_time_response
+from kneesim.output.plots import (
+    MM_PER_M,
+    plot_frequency_response,
+    plot_time_response,
+    response_curve,
+    steadiness,
+    study_title,
+)
 from kneesim.output.results import write_frequency_response, write_nervous_leg_case
 
 #: Table 6 of the thesis: A f^2 is constant, 0.025 m x (5 Hz)^2 = 0.625 m Hz^2.
@@ -290,12 +297,17 @@ class NervousLeg(Exercise):
         for i, name in enumerate(with_history):
             g = f["cases"][name]
             out = base if i == 0 else base.with_name(f"{base.stem}_{name}{base.suffix}")
-            title = (f"nervous leg, {g.attrs['frequency_hz']:g} Hz, ankle amplitude "
-                     f"{g.attrs['amplitude_m'] * MM_PER_M:.3g} mm")  # fmt: skip
+            title = (f"nervous leg: {study_title(f)}\n{g.attrs['frequency_hz']:g} Hz, ankle "
+                     f"amplitude {g.attrs['amplitude_m'] * MM_PER_M:.3g} mm, "
+                     f"{steadiness(bool(g.attrs['steady_state_reached']))}")  # fmt: skip
             written.append(plot_time_response(g, title, out))
         if "frequency_response" in f and len(cases) > 1:
             fr = f["frequency_response"]
-            curve = [("this run", fr["frequency"][:], fr["relative_amplitude"][:], "-")]
+            steady = fr["steady_state_reached"][:].astype(bool)
+            curve = [response_curve("this run", fr["frequency"][:], fr["relative_amplitude"][:],
+                                    "C0", steady=steady)]  # fmt: skip
+            title = (f"nervous leg: {study_title(f)}; {int(steady.sum())} of {len(steady)} "
+                     "frequencies steady")  # fmt: skip
             out = base.with_name(f"{base.stem}_frequency_response{base.suffix}")
-            written.append(plot_frequency_response(curve, "frequency response", out))
+            written.append(plot_frequency_response(curve, title, out))
         return written

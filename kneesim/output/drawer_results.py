@@ -50,6 +50,7 @@ from kneesim.output.layout import (
     pose_fields,
     write_layout,
 )
+from kneesim.output.plots import study_title
 
 if TYPE_CHECKING:  # the exercise imports this module for its layout
     from kneesim.exercises.drawer import DrawerResult
@@ -182,8 +183,8 @@ def _plot_fibres(g: h5py.Group, component: str, out: Path) -> Path:
     axis = {"x": "X (+ anterior)", "y": "Y (+ proximal)"}[component]
     ax.set_xlabel("tibial displacement relative to the femur [mm] (+ anterior)")
     ax.set_ylabel(f"{axis} component of fibre force on the tibia [{data.attrs['units']}]")
-    ax.set_title(f"drawer test ({g.attrs['mode']}): fibre forces, {component.upper()} "
-                 "components")  # fmt: skip
+    ax.set_title(f"drawer test ({g.attrs['mode']}): {study_title(g.file)}\nfibre forces, "
+                 f"{component.upper()} components")  # fmt: skip
     ax.legend(ncol=2, fontsize=8)
     return _save(plt, fig, ax, out)
 
@@ -198,7 +199,8 @@ def _plot_moment(g: h5py.Group, out: Path) -> Path:
     ax.plot(d_mm, moment[:], marker="o", ms=3, color="k", label="sum over fibres")
     ax.set_xlabel("tibial displacement relative to the femur [mm] (+ anterior)")
     ax.set_ylabel(f"ligament moment about the tibial CoM [{moment.attrs['units']}] (+ CCW)")
-    ax.set_title(f"drawer test ({g.attrs['mode']}): sum of ligament moments on the tibia")
+    ax.set_title(f"drawer test ({g.attrs['mode']}): {study_title(g.file)}\nsum of ligament "
+                 "moments on the tibia")  # fmt: skip
     ax.legend()
     return _save(plt, fig, ax, out)
 

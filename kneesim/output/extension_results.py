@@ -35,7 +35,7 @@ from typing import TYPE_CHECKING
 import h5py
 import numpy as np
 
-from kneesim.analysis.smoothing import robust_loess
+from kneesim.analysis.smoothing import robust_loess, robust_loess_on_support
 from kneesim.model.kernel import (
     CON_FX,
     CON_FY,
@@ -64,6 +64,9 @@ if TYPE_CHECKING:  # the exercise imports this module for its layout
 EXTENSION_GROUP = "knee_extension"
 SMOOTHED_SERIES = ("patella_flexion", "fibres/force", "patellar_tendon/force",
                    "tf_contact/magnitude", "pf_contact/magnitude", "quadriceps/force")  # fmt: skip
+#: The smoothed series that cannot be negative (tensions, contact magnitudes): smoothed on
+#: their support, so a force that is zero in the raw series stays zero.
+TENSION_SERIES = SMOOTHED_SERIES[1:]
 
 
 def _pair_sum(contact: np.ndarray, pairs: list[int]):
@@ -131,13 +134,15 @@ def write_knee_extension(g: h5py.Group, r: KneeExtensionResult, smoothing_span: 
     ))  # fmt: skip
     if smoothing_span is not None:
         s = g.create_group("smoothed")
-        s.attrs["method"] = "robust LOESS (local quadratic, tricube, bisquare), against time"
+        s.attrs["method"] = ("robust LOESS (local quadratic, tricube, bisquare), against time; "
+                             "forces on their support only (zero stays zero)")  # fmt: skip
         s.attrs["span"] = smoothing_span
         s.attrs["label"] = "smoothed"
         for name in SMOOTHED_SERIES:
             data = g[name][:]
             cols = data.reshape(len(data), -1)
-            out = np.column_stack([robust_loess(r.time_s, c, smoothing_span) for c in cols.T])
+            smooth = robust_loess_on_support if name in TENSION_SERIES else robust_loess
+            out = np.column_stack([smooth(r.time_s, c, smoothing_span) for c in cols.T])
             dims = [d[0].name.rsplit("/", 1)[-1] for d in g[name].dims]
             write_dims(s, name, out.reshape(data.shape), g[name].attrs["units"], dims,
                        f"{g[name].attrs['long_name']}, smoothed (robust LOESS)")
@@ -167,18 +172,39 @@ def plot_knee_extension(g: h5py.Group, base: Path) -> list[Path]:
          [("PF contact", "pf_contact/magnitude", None)]),
     ]  # fmt: skip
     written = []
+    title = extension_title(g)
     for tag, ylabel, lines in figures:
         fig, ax = plt.subplots(figsize=(7, 4))
-        for label, name, col in lines:
-            for src, style, suffix in ((g, "-", ""), (smoothed, "--", " (smoothed)")):
+        for i, (label, name, col) in enumerate(lines):
+            colour = f"C{i}"  # raw and smoothed of one quantity share its colour
+            with_smooth = smoothed is not None and name in smoothed
+            for src, suffix in ((g, " (raw)" if with_smooth else ""), (smoothed, " (smoothed)")):
                 if src is None or name not in src:
                     continue
                 y = src[name][:]
                 y = np.rad2deg(y) if col == "deg" else (y[:, col] if isinstance(col, int) else y)
-                ax.plot(flex, y, style, lw=1.2 if suffix else 1.0, label=label + suffix)
+                raw = src is g
+                ax.plot(flex, y, "-", color=colour, lw=0.8 if raw and with_smooth else 1.4,
+                        alpha=0.45 if raw and with_smooth else 1.0, label=label + suffix)
+        ax.set_title(title)
         ax.legend()
         written.append(save_flexion_figure(fig, ax, ylabel, base, tag))
     return written
+
+
+def extension_title(g: h5py.Group) -> str:
+    """The study of a knee-extension group: condition, ligament model, smoothing."""
+    f = g.file
+    import yaml
+
+    scenario = yaml.safe_load(f["scenario"][()]) if "scenario" in f else {}
+    deficiencies = (scenario or {}).get("deficiencies") or {}
+    condition = ", ".join(f"{k} {v:.0%}" for k, v in deficiencies.items()) or "intact"
+    model = (scenario or {}).get("ligament_model", "?")
+    smoothing = (f", robust LOESS span {g['smoothed'].attrs['span']:g} on raw"
+                 if "smoothed" in g else "")  # fmt: skip
+    reached = "" if g.attrs.get("reached_full_extension", True) else ", full extension not reached"
+    return f"knee extension: {condition}, {model} ligaments{smoothing}{reached}"
 
 
 def save_flexion_figure(fig, ax, ylabel: str, base: Path, tag: str) -> Path:

@@ -12,7 +12,13 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from kneesim.output.plots import MM_PER_M, plot_frequency_response, plot_time_response
+from kneesim.output.plots import (
+    MM_PER_M,
+    plot_frequency_response,
+    plot_time_response,
+    response_curve,
+    steadiness,
+)
 from kneesim.output.sweep_results import open_sweep, read_sweep
 
 LINESTYLE = {"viscoelastic": "-", "elastic": "--"}
@@ -22,18 +28,29 @@ MAX_CURVES_PER_FIGURE = 6
 MAX_CONDITIONS_IN_TITLE = 3
 
 
+def _peaks(data, c: int, m: int) -> tuple[tuple[float, float], ...] | None:
+    """The interior peaks the sweep's analysis stored for a condition and model."""
+    if "peaks_frequency" not in data.peaks:
+        return None
+    f, h = data.peaks["peaks_frequency"][c, m], data.peaks["peaks_height"][c, m]
+    edge = data.peaks["peaks_at_edge"][c, m].astype(bool)
+    return tuple((float(a), float(b)) for a, b, e in zip(f, h, edge, strict=True)
+                 if np.isfinite(a) and not e)  # fmt: skip
+
+
 def frequency_response_curves(path: Path, models: tuple[str, ...] | None = None):
-    """``(label, frequency [Hz], relative amplitude [-], style)`` per condition and model."""
+    """A :class:`ResponseCurve` per condition and model: a colour per condition, a line
+    style per ligament model, unsettled points and the analysis's peaks marked."""
     data = read_sweep(path)
     curves = []
     for c, cond in enumerate(data.conditions):
         for m, model in enumerate(data.models):
             if models is not None and model not in models:
                 continue
-            ratio = data.grid["relative_amplitude"][c, m]
-            keep = np.isfinite(ratio)
-            style = f"C{c % 10}{LINESTYLE.get(model, ':')}"
-            curves.append((f"{cond} ({model})", data.frequencies_hz[keep], ratio[keep], style))
+            curves.append(response_curve(
+                f"{cond} ({model})", data.frequencies_hz, data.grid["relative_amplitude"][c, m],
+                f"C{c % 10}", LINESTYLE.get(model, ":"),
+                steady=data.grid["steady_state_reached"][c, m], peaks=_peaks(data, c, m)))
     return curves, data
 
 
@@ -57,8 +74,12 @@ def plot_sweep(path: Path, output: Path | None = None) -> list[Path]:
     base = Path(output) if output is not None else path.with_suffix(".png")
     base.parent.mkdir(parents=True, exist_ok=True)
     curves, data = frequency_response_curves(path)
-    title = ("nervous leg: " + ", ".join(data.conditions) if len(data.conditions)
-             <= MAX_CONDITIONS_IN_TITLE else f"nervous leg: {len(data.conditions)} conditions")
+    conditions = (", ".join(data.conditions) if len(data.conditions) <= MAX_CONDITIONS_IN_TITLE
+                  else f"{len(data.conditions)} conditions")  # fmt: skip
+    steady = data.grid["steady_state_reached"]
+    done = data.grid["status"] == 1
+    title = (f"nervous leg sweep: {conditions}; {' and '.join(data.models)} ligaments; "
+             f"{int(steady[done].sum())} of {int(done.sum())} cases steady")  # fmt: skip
     written = [plot_frequency_response(curves, title, base)]
     if len(curves) > MAX_CURVES_PER_FIGURE and len(data.models) > 1:
         for model in data.models:
@@ -70,9 +91,10 @@ def plot_sweep(path: Path, output: Path | None = None) -> list[Path]:
             history = g.get("history")
             if not isinstance(history, h5py.Group) or "time" not in history:
                 continue
-            title = (f"{g.attrs['condition']}, {g.attrs['model']}, "
+            title = (f"nervous leg: {g.attrs['condition']}, {g.attrs['model']} ligaments, "
                      f"{g.attrs['frequency_hz']:g} Hz, ankle amplitude "
-                     f"{g.attrs['amplitude_m'] * MM_PER_M:.3g} mm")  # fmt: skip
+                     f"{g.attrs['amplitude_m'] * MM_PER_M:.3g} mm, "
+                     f"{steadiness(bool(g.attrs['steady_state_reached']))}")  # fmt: skip
             out = base.with_name(f"{base.stem}_{case_id}{base.suffix}")
             written.append(plot_time_response(history, title, out))
     return written
