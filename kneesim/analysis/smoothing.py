@@ -16,11 +16,15 @@ Bias. A local quadratic reproduces a quadratic exactly, but it flattens sharper 
 spreads a force into its neighbours: smoothed across the instant a fibre goes slack, a force
 that is zero in the raw series becomes non-zero (the ACL of the knee extension, smoothed
 with span 0.3 over the whole run, carried force at 75-62 degrees where the raw force is 0,
-and the tibio-femoral peak dropped from 850 to 745 N). :func:`robust_loess_on_support`
+and the tibio-femoral peak dropped from 850 to 745 N). On a series that is zero most of the
+time the robustness weights can do worse: a sin^2 force pulse of 850 N on 40 % of the
+samples, span 0.3, comes out at 829 N with about 30 N where the raw force is 0 after one
+robustness pass, and at 0 N everywhere after the default four (the bisquare weights mark the
+whole pulse as outliers). :func:`robust_loess_on_support`
 smooths a tension-only series only where it is non-zero (each stretch on its own, with the
 same number of points per local fit), so zero stays zero, nothing turns negative, and the
-remaining bias is the flattening of peaks within a stretch
-(``tests/test_plots.py`` measures it on a pulse of known shape).
+remaining bias is the flattening of peaks within a stretch: the same pulse peaks at 837 N
+(1.5 % low; ``tests/test_plots.py`` measures it).
 """
 
 from __future__ import annotations
