@@ -165,3 +165,14 @@ def test_booleans_are_written_as_flags(tmp_path):
     with h5py.File(tmp_path / "x.h5", "w") as f:
         ds = write(f, "ok", np.array([True, False]), "1", "a flag")
         assert ds.dtype == np.int8 and ds.attrs["flag_meanings"] == "false true"
+
+
+def test_the_layout_document_holds_every_declared_layout():
+    from kneesim.output.layout import layout_table
+    from kneesim.output.layout_docs import documented_layouts
+
+    text = (Path(__file__).resolve().parent.parent / "docs" / "hdf5-layout.md").read_text()
+    for heading, fields in documented_layouts().items():
+        assert f"### `{heading}`\n\n{layout_table(fields)}\n" in text, (
+            f"docs/hdf5-layout.md: regenerate {heading} with "
+            "`python -m kneesim.output.layout_docs`")

@@ -6,7 +6,7 @@ writes it with the coordinates of its dimensions as HDF5 dimension scales, so th
 ``xarray.open_dataset(path, group=..., engine="h5netcdf")`` (or ``kneesim.open_result``)
 reads named dimensions with coordinates, one unit per variable and a ``long_name``.
 The same rows generate the layout tables of ``docs/hdf5-layout.md``
-(:func:`layout_table`; a test keeps the document in step).
+(:mod:`kneesim.output.layout_docs`; a test keeps the document in step).
 
 Dimension names used across kneesim files (coordinates in brackets):
 
@@ -132,3 +132,4 @@ def layout_table(fields: Iterable[Field]) -> str:
     for f in fields:
         rows.append(f"| `{f.path}` | ({', '.join(f.dims)}) | {f.units} | {f.description} |")
     return "\n".join(rows)
+
