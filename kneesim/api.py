@@ -31,6 +31,9 @@ from kneesim.runner import run_scenario
 
 __all__ = ["open_result", "run", "sweep"]
 
+#: How errors name a scenario given as a mapping (it has no file of its own).
+MAPPING_SOURCE = "scenario mapping"
+
 
 def open_result(path: str | os.PathLike):
     """Read a kneesim result file into memory as an :class:`xarray.DataTree`.
@@ -100,6 +103,10 @@ def _scenario_file(scenario: str | os.PathLike | Mapping[str, Any]) -> Iterator[
         with os.fdopen(fd, "w") as handle:
             yaml.safe_dump(dict(scenario), handle, sort_keys=False)
         yield Path(name)
+    except KneesimUserError as exc:  # name the mapping, not the temporary file
+        if exc.source is not None and Path(name).name in exc.source:
+            raise KneesimUserError(exc.detail, source=MAPPING_SOURCE, key=exc.key) from None
+        raise
     finally:
         Path(name).unlink(missing_ok=True)
 

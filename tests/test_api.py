@@ -151,7 +151,7 @@ def test_open_result_refuses_other_files(tmp_path):
 
 
 def test_run_rejects_a_bad_scenario_mapping_with_a_user_error(tmp_path):
-    with pytest.raises(KneesimUserError, match="exercise"):
+    with pytest.raises(KneesimUserError, match="^scenario mapping: exercise"):
         kneesim.run({"exercise": "no_such_exercise"}, output=tmp_path / "x.h5")
     assert list(tmp_path.iterdir()) == []
 
