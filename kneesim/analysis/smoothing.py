@@ -24,7 +24,9 @@ whole pulse as outliers). :func:`robust_loess_on_support`
 smooths a tension-only series only where it is non-zero (each stretch on its own, with the
 same number of points per local fit), so zero stays zero, nothing turns negative, and the
 remaining bias is the flattening of peaks within a stretch: the same pulse peaks at 837 N
-(1.5 % low; ``tests/test_plots.py`` measures it).
+(1.5 % low; ``tests/test_plots.py`` measures it). On the default knee's extension
+(elastic, 90 degrees to full extension) the tibio-femoral peak is 847 N raw and 797 N
+smoothed on its support (6 % low), and the ACL fibres stay at 0 N wherever they are slack.
 """
 
 from __future__ import annotations

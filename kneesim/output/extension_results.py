@@ -201,7 +201,7 @@ def extension_title(g: h5py.Group) -> str:
     deficiencies = (scenario or {}).get("deficiencies") or {}
     condition = ", ".join(f"{k} {v:.0%}" for k, v in deficiencies.items()) or "intact"
     model = (scenario or {}).get("ligament_model", "?")
-    smoothing = (f", robust LOESS span {g['smoothed'].attrs['span']:g} on raw"
+    smoothing = (f", raw and robust-LOESS smoothed (span {g['smoothed'].attrs['span']:g})"
                  if "smoothed" in g else "")  # fmt: skip
     reached = "" if g.attrs.get("reached_full_extension", True) else ", full extension not reached"
     return f"knee extension: {condition}, {model} ligaments{smoothing}{reached}"
