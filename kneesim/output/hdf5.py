@@ -20,7 +20,10 @@ import numpy as np
 
 from kneesim.errors import KneesimUserError
 
-FORMAT_VERSION = "1"
+#: Layout version of the result files. 2: every dataset on named dimensions with
+#: coordinates, one unit per dataset (poses as position and angle), int8 flags,
+#: resonance peaks by condition and model (docs/hdf5-layout.md).
+FORMAT_VERSION = "2"
 
 
 #: The conventions the result files follow (attribute ``Conventions`` of every file):
