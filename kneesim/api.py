@@ -111,7 +111,8 @@ def _scenario_file(scenario: str | os.PathLike | Mapping[str, Any]) -> Iterator[
         Path(name).unlink(missing_ok=True)
 
 
-def run(scenario: str | os.PathLike | Mapping[str, Any], output: str | os.PathLike | None = None):
+def run(scenario: str | os.PathLike | Mapping[str, Any], output: str | os.PathLike | None = None,
+        force: bool = False):
     """Run a scenario (file or mapping, as ``kneesim run``) and return its result.
 
     Parameters
@@ -120,17 +121,19 @@ def run(scenario: str | os.PathLike | Mapping[str, Any], output: str | os.PathLi
         A scenario file, or its content as a dictionary (``{"exercise": "drawer", ...}``).
     output : path, optional
         HDF5 file to write; default the scenario's ``output.path``.
+    force : bool
+        As ``kneesim run --force``: replace a kneesim result of another kind, run above
+        the work limit.
 
     Returns
     -------
     xarray.DataTree
         The written file, as :func:`open_result` reads it.
     """
-    with _scenario_file(scenario) as path:
-        from kneesim.exercises.registry import load_scenario
+    from kneesim.study.preflight import check_run_output
 
-        parsed, _ = load_scenario(path)
-        out = Path(output) if output is not None else Path(parsed.output.path)
+    with _scenario_file(scenario) as path:
+        out = check_run_output(path, Path(output) if output is not None else None, force)
         with output_lock(out):
             summary = run_scenario(path, out)
     return open_result(summary.output)

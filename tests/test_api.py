@@ -156,6 +156,14 @@ def test_run_rejects_a_bad_scenario_mapping_with_a_user_error(tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
+def test_run_never_replaces_a_file_that_is_not_a_kneesim_result(tmp_path):
+    notes = tmp_path / "notes.h5"
+    notes.write_text("my notes")
+    with pytest.raises(KneesimUserError, match="not a kneesim result"):
+        kneesim.run(STATIC, output=notes)
+    assert notes.read_text() == "my notes"
+
+
 def test_mixed_units_are_refused_at_write(tmp_path):
     with h5py.File(tmp_path / "x.h5", "w") as f, pytest.raises(ValueError, match="one unit"):
         write(f, "pose", np.zeros(3), "m, m, rad")
