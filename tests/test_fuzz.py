@@ -445,10 +445,19 @@ NUMBERS = st.one_of(st.sampled_from(["nan", "inf", "-inf", "-1", "0", "1e-3", "1
 def command_lines(draw, paths):
     path = st.sampled_from(sorted(paths)).map(paths.__getitem__)
     command = draw(st.sampled_from(["validate", "run", "compare", "plot", "fit-viscoelastic",
-                                    "sweep", "modes", "schema"]))  # fmt: skip
+                                    "sweep", "modes", "schema", "report", "diagnose"]))  # fmt: skip
     args = [command]
-    if command in ("validate", "run", "plot", "fit-viscoelastic"):
+    if command in ("validate", "run", "plot", "fit-viscoelastic", "report", "diagnose"):
         args.append(draw(path))
+    if command in ("validate", "run", "sweep") and draw(st.booleans()):
+        key = draw(st.sampled_from(["knee.flexion_deg", "contact.tibiofemoral.stiffness_n_per_m2",
+                                    "body.mass_kg", "excitation.frequencies_hz", "nope.x", "",
+                                    "[/x]"]))  # fmt: skip
+        args += ["--set", f"{key}={draw(NUMBERS)}"]
+    if command == "report":
+        args += ["-o", draw(path)]
+    if command == "diagnose":
+        args += ["--results", draw(path), "--noise", draw(NUMBERS)]
     if command == "compare":
         args += [draw(path), draw(path)]
         for option in ("--rtol", "--atol"):
@@ -466,6 +475,9 @@ def command_lines(draw, paths):
         args += ["-m", draw(st.sampled_from(["elastic", "both", "nope"]))]
     if command == "sweep":
         args += draw(st.lists(st.sampled_from(["--resume", "--force"]), max_size=2))
+        if draw(st.booleans()):
+            args += ["-c", draw(st.sampled_from(["ACL=0.05,MCL=0", "ACL=abc", "=", "ACL",
+                                                 "ACL=0.5,ACL=0", "XYZ=0", "[/x]=1"]))]  # fmt: skip
     if command == "run" and draw(st.booleans()):
         args.append("--force")
     if command == "fit-viscoelastic" and draw(st.booleans()):
