@@ -24,6 +24,8 @@ from kneesim.exercises.registry import get_exercise, load_scenario
 from kneesim.model.knee import resolve_strengths
 from kneesim.output.hdf5 import open_for_reading
 from kneesim.output.provenance import provenance
+from kneesim.output.sensitivity_plots import plot_sensitivity
+from kneesim.output.sensitivity_results import is_sensitivity_file, read_sensitivity
 from kneesim.output.sweep_plots import plot_sweep
 from kneesim.output.sweep_results import is_sweep_result
 from kneesim.study.case_sweep import case_sweep_layout
@@ -73,6 +75,10 @@ def plot_result(path: Path, output: Path | None = None) -> list[Path]:
     path = Path(path)
     if path.is_file() and is_sweep_result(path):
         return plot_sweep(path, output)
+    if path.is_file() and is_sensitivity_file(path):  # bands, indices, convergence, ROC areas
+        out = Path(output) if output is not None else path.with_suffix(".png")
+        out.parent.mkdir(parents=True, exist_ok=True)
+        return plot_sensitivity(read_sensitivity(path), out)
     layout = case_sweep_layout(path) if path.is_file() else None
     if layout is not None:
         return layout.plot(path, output)

@@ -130,7 +130,7 @@ DAMAGES = [
     ("static", "compound dataset", lambda f: f.create_dataset(
         "odd", data=np.zeros(2, dtype=[("a", "f8"), ("b", "i4")])), "holds dtype"),
     ("run", "series of another length", lambda f: _replace(
-        f, f"{_history_group(f)}/pose/femur", np.zeros((3, 3))), "samples"),
+        f, f"{_history_group(f)}/pose/femur_position", np.zeros((3, 2))), "samples"),
     ("run", "huge time series", lambda f: (f.__delitem__(f"{_history_group(f)}/time"),
                                            f.create_dataset(f"{_history_group(f)}/time",
                                                             shape=(10**6,), dtype=float)),

@@ -258,11 +258,14 @@ def test_compare_of_files_that_hold_nothing_comparable(tmp_path):
     for name in ("a.h5", "b.h5"):
         with h5py.File(tmp_path / name, "w") as f:
             f.attrs["format"] = "kneesim-extension-sweep"
+            f.attrs["status"] = "ok"
             g = f.create_group("extension_sweep")
             g.create_dataset("condition", data=[b"intact"])
             g.create_dataset("model", data=[b"elastic"])
+            g.create_dataset("fibre", data=[b"ACLant"])
+            g.create_dataset("strength", data=[[1.0]])
             runs = g.create_group("runs")
-            for col in ("case_id", "status", "message"):
+            for col in ("case_id", "hash", "status", "message"):
                 runs.create_dataset(col, shape=(0,), dtype=h5py.string_dtype())
             for col in ("condition_index", "model_index", "reached_full_extension", "t_end"):
                 runs.create_dataset(col, shape=(0,), dtype=float)

@@ -225,6 +225,15 @@ def test_sensitivity_diagnose_and_validation_end_to_end(tmp_path):
         assert ds.sizes["sample"] == 4 and ds.attrs["status"] == "ok"
         assert np.isfinite(ds["relative_amplitude"].values).all()
         assert ds["band"].dims == ("percentile", "condition", "frequency")
+    # kneesim plot and kneesim report read the study like any result
+    p = _kneesim("plot", str(out), "-o", str(tmp_path / "study.png"), cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    assert (tmp_path / "study.png").stat().st_size > 0
+    page = tmp_path / "study.html"
+    rep = _kneesim("report", str(out), "-o", str(page), cwd=tmp_path)
+    assert rep.returncode == 0, rep.stderr
+    html = page.read_text(encoding="utf-8")
+    assert html.count("data:image/png;base64,") >= 1 and "kneesim-sensitivity" in html
     v = _kneesim("validate-diagnosis", "--scenario", str(TINY), "--results", str(out),
                  "-o", str(val), cwd=tmp_path)
     assert v.returncode == 0, v.stderr

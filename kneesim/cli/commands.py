@@ -25,6 +25,14 @@ from kneesim.cli.app import (
 from kneesim.errors import KneesimUserError, one_line
 
 
+def _stop_if_interrupted() -> None:
+    """A Ctrl-C that Python swallowed on the way (raised inside a callback it ignores)
+    stops the run at the next report instead."""
+    from kneesim.study.interrupts import check_requested
+
+    check_requested()
+
+
 class ConsoleReporter:
     """A rich progress bar on a terminal; plain log lines otherwise."""
 
@@ -35,6 +43,7 @@ class ConsoleReporter:
         self._last_line = 0.0
 
     def case_started(self, index, total, label, t_end_s):
+        _stop_if_interrupted()
         if self.interactive:
             from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
@@ -52,6 +61,7 @@ class ConsoleReporter:
         self._last_line = 0.0
 
     def progress(self, t_s, t_end_s):
+        _stop_if_interrupted()
         if self._progress is not None and self._task is not None:
             self._progress.update(self._task, completed=t_s, total=t_end_s)
 
@@ -183,6 +193,9 @@ def validate(
     except KneesimUserError as exc:
         fail_usage(exc)
     with context:
+        if _is_sensitivity_study(scenario):
+            _validate_sensitivity(scenario)
+            return
         _report_schema_errors(scenario)
         if is_sweep_file(scenario):
             _validate_sweep(scenario)
@@ -244,6 +257,34 @@ def _validate_run(scenario: Path) -> None:
         fail_usage(exc)
     console.print(f"{scenario}: ok ({sc.exercise}, {sc.ligament_model}"
                   f"{exercise.describe(sc)})", highlight=False)  # fmt: skip
+
+
+def _is_sensitivity_study(scenario: Path) -> bool:
+    """A nervous-leg sweep with a ``sensitivity`` block (``kneesim sensitivity``'s input)."""
+    from kneesim.config.yaml_io import load_yaml_mapping
+    from kneesim.study.sensitivity import SENSITIVITY_KEY
+
+    try:
+        return SENSITIVITY_KEY in load_yaml_mapping(scenario, "scenario")
+    except KneesimUserError as exc:
+        fail_usage(exc)
+
+
+def _validate_sensitivity(scenario: Path) -> None:
+    """``kneesim validate`` of a sensitivity study: the study, its sweep and its uncertainty
+    file are validated; nothing runs."""
+    from kneesim.study.sensitivity import load_study, study_uncertainty
+    from kneesim.study.sweep import sweep_shape
+
+    try:
+        study = load_study(scenario)
+        uncertainty, _ = study_uncertainty(study, str(scenario))
+        shape, n_cases = sweep_shape(study.sweep, str(scenario))
+    except KneesimUserError as exc:
+        fail_usage(exc)
+    console.print(f"{scenario}: ok (sensitivity study: {study.spec.samples} knees x {shape} = "
+                  f"{study.spec.samples * n_cases} cases, {len(uncertainty.names)} "
+                  "uncertain parameters)", highlight=False)  # fmt: skip
 
 
 def _validate_sweep(scenario: Path) -> None:

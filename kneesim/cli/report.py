@@ -24,12 +24,12 @@ def report(
     Example: kneesim report results/sweep.h5 -o results/sweep.html
     """
     from kneesim.output.report import check_report_output, write_report
-    from kneesim.output.result_files import check_result_file, reading_result
+    from kneesim.output.result_files import PLOTTABLE_FORMATS, check_result_file, reading_result
     from kneesim.runner import plot_result
 
     target = Path(output) if output is not None else Path(result).with_suffix(".html")
     try:
-        check_result_file(result)
+        check_result_file(result, PLOTTABLE_FORMATS)
         check_report_output(target, result)
         with tempfile.TemporaryDirectory(prefix="kneesim-report-") as tmp:
             with reading_result(result):

@@ -348,6 +348,7 @@ def misplaced_block_errors(model, raw: dict[str, Any], source: str,
     for key, owner in model.misplaced_blocks(raw):
         line = line_of(lines, key)
         where = f"{source}: line {line}" if line is not None else source
-        out.append(KneesimUserError(misplaced_message(owner, raw["exercise"]), source=where,
+        exercise = raw.get("exercise", model.model_fields["exercise"].default)
+        out.append(KneesimUserError(misplaced_message(owner, exercise), source=where,
                                     key=key))  # fmt: skip
     return out

@@ -45,6 +45,7 @@ from kneesim.output.quasistatic_sweep_results import (
     LAXITY_SWEEP_GROUP,
     PASSIVE_FLEXION_SWEEP_GROUP,
 )
+from kneesim.output.sensitivity_results import DIAGNOSIS_FORMAT, SENSITIVITY_FORMAT
 from kneesim.output.sweep_results import SWEEP_FORMAT
 
 #: The eight bytes every HDF5 file without a user block starts with.
@@ -55,9 +56,13 @@ PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 MAX_DATASET_ELEMENTS = 32 * 1024 * 1024
 RUN_FORMAT = "kneesim-result"
 RESULT_FORMATS = (RUN_FORMAT, SWEEP_FORMAT, EXTENSION_SWEEP_FORMAT, CASE_SWEEP_FORMAT)
+#: What ``plot`` and ``report`` read: every result, and sensitivity studies (checked by
+#: their own reader, :func:`kneesim.output.sensitivity_results.read_sensitivity`).
+PLOTTABLE_FORMATS = (*RESULT_FORMATS, SENSITIVITY_FORMAT)
 FORMAT_NAMES = {RUN_FORMAT: "single-run result", SWEEP_FORMAT: "nervous-leg sweep",
                 EXTENSION_SWEEP_FORMAT: "knee-extension sweep",
-                CASE_SWEEP_FORMAT: "passive-flexion or laxity sweep"}  # fmt: skip
+                CASE_SWEEP_FORMAT: "passive-flexion or laxity sweep",
+                SENSITIVITY_FORMAT: "sensitivity study", DIAGNOSIS_FORMAT: "diagnosis"}  # fmt: skip
 #: First line of a fibre-curve CSV written by ``kneesim fit-viscoelastic --split``.
 FIBRE_CURVES_MARK = "# fibre curves of the"
 #: Exceptions a damaged but well-formed HDF5 file raises while its datasets are read.

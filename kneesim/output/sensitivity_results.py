@@ -50,6 +50,9 @@ from kneesim.output.hdf5 import (
 )
 
 SENSITIVITY_FORMAT = "kneesim-sensitivity"
+#: Name of the analysed output that is the swept peak's frequency [Hz] (the others are
+#: relative amplitudes [1]; kneesim.study.sensitivity.output_names).
+PEAK_FREQUENCY_OUTPUT = "peak_frequency_hz"
 STATUS_PENDING, STATUS_OK_CODE, STATUS_FAILED_CODE = 0, 1, 2
 STATUS_FLAGS = {"pending": STATUS_PENDING, "ok": STATUS_OK_CODE, "failed": STATUS_FAILED_CODE}
 
@@ -231,9 +234,15 @@ def write_analysis(path: Path, analysis: dict, status: str | None = None) -> Non
                      "total Sobol' index (surrogate)")
             _replace(f, "surrogate_loo_r2", analysis["loo_r2"], "1", ("output", "condition"),
                      "leave-one-out R^2 of the surrogate")
-            _replace(f, "surrogate_loo_rmse", analysis["loo_rmse"],
-                     "1 (amplitudes, peak height) or Hz (peak frequency)",
-                     ("output", "condition"), "leave-one-out RMSE of the surrogate")
+            # one unit per dataset: the peak frequency's RMSE [Hz] apart from the others [1]
+            rmse = np.array(analysis["loo_rmse"], dtype=float)
+            k = list(analysis["outputs"]).index(PEAK_FREQUENCY_OUTPUT)
+            _replace(f, "surrogate_loo_rmse_peak_frequency", rmse[k], "Hz", ("condition",),
+                     "leave-one-out RMSE of the surrogate of the peak frequency")
+            rmse[k] = np.nan
+            _replace(f, "surrogate_loo_rmse", rmse, "1", ("output", "condition"),
+                     "leave-one-out RMSE of the surrogate (relative amplitudes; the peak "
+                     "frequency's is surrogate_loo_rmse_peak_frequency, NaN here)")
             _replace(f, "auc", analysis["auc"], "1", ("condition", "frequency"),
                      "ROC area of the condition against intact, relative amplitude")
             cdims = ("subset", *dims)
@@ -300,6 +309,9 @@ def read_sensitivity(path: Path) -> SensitivityData:
                     analysis[name] = f[name][()]
             if "output" in f:
                 analysis["outputs"] = tuple(_strings(f["output"]))
+            if "surrogate_loo_rmse_peak_frequency" in f:
+                k = analysis["outputs"].index(PEAK_FREQUENCY_OUTPUT)
+                analysis["surrogate_loo_rmse"][k] = f["surrogate_loo_rmse_peak_frequency"][()]
             for name in ("confusion", "accuracy", "strength_abs_error", "ambiguous_fraction",
                          "noise"):  # fmt: skip
                 if name in f:

@@ -18,6 +18,7 @@ from kneesim.exercises.base import resolve_parameter_file
 from kneesim.exercises.registry import get_exercise, load_scenario
 from kneesim.output.case_sweep_results import finished_hashes, previous_cases
 from kneesim.output.result_files import (
+    PLOTTABLE_FORMATS,
     SWEEP_FORMAT,
     check_output,
     check_result_file,
@@ -130,8 +131,9 @@ def _check_resumable(path: Path, layout) -> None:
 
 
 def check_plot(result: Path, output: Path | None) -> None:
-    """``kneesim plot``: a kneesim result to read; a PNG path that replaces only PNGs."""
-    check_result_file(result)
+    """``kneesim plot``: a kneesim result (or sensitivity study) to read; a PNG path that
+    replaces only PNGs."""
+    check_result_file(result, PLOTTABLE_FORMATS)
     target = Path(output) if output is not None else Path(result).with_suffix(".png")
     check_output(target, "png", [result], key="-o" if output is not None else "plot")
 

@@ -51,6 +51,7 @@ from kneesim.model.integrate import SolverOptions
 from kneesim.model.knee import KneeModel, build_knee_model, resolve_strengths
 from kneesim.output.provenance import provenance
 from kneesim.output.sensitivity_results import (
+    PEAK_FREQUENCY_OUTPUT,
     SampleRecord,
     SensitivityLayout,
     create_sensitivity_file,
@@ -402,7 +403,7 @@ def run_study(study: SensitivityStudy, source: str, output: Path | None = None, 
 # --- analysis -------------------------------------------------------------------------
 
 OUTPUT_PEAK_HEIGHT = "peak_height"
-OUTPUT_PEAK_FREQUENCY = "peak_frequency_hz"
+OUTPUT_PEAK_FREQUENCY = PEAK_FREQUENCY_OUTPUT
 
 
 def output_names(frequencies_hz) -> list[str]:
