@@ -274,10 +274,15 @@ def classify(result) -> str:
         assert "Traceback" not in result.output
         return "usage error"
     if result.exit_code == 2:
+        # one line per error: `validate` lists every error of a file, then their count
         errors = [ln for ln in lines if ln.startswith("error: ")]
-        assert len(errors) == 1, result.output[-2000:]
-        assert len(errors[0]) <= MAX_MESSAGE_CHARS + len("error: "), errors[0]
-        assert "SECRET" not in errors[0] and "Traceback" not in result.output
+        assert errors, result.output[-2000:]
+        if len(errors) > 1:
+            assert lines[-1].endswith(f": {len(errors)} errors"), result.output[-2000:]
+        for line in errors:
+            assert len(line) <= MAX_MESSAGE_CHARS + len("error: "), line
+            assert "SECRET" not in line
+        assert "Traceback" not in result.output
         return "user error"
     assert result.exit_code == 1, (result.exit_code, result.output[-2000:])
     assert "Traceback" not in result.output

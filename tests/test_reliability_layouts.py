@@ -26,6 +26,7 @@ from kneesim.output.quasistatic_sweep_results import CASE_SWEEP_FORMAT
 from kneesim.output.result_files import (
     EXTENSION_SWEEP_FORMAT,
     FORMAT_NAMES,
+    RESULT_FORMATS,
     RUN_FORMAT,
     SWEEP_FORMAT,
     check_result_file,
@@ -85,7 +86,10 @@ FORMATS = {"run": RUN_FORMAT, "static": RUN_FORMAT, "sweep": SWEEP_FORMAT,
 
 
 def test_every_format_is_covered():
-    assert set(FORMATS.values()) == set(FORMAT_NAMES)
+    """Every result format has a real file here, and a name for messages (sensitivity and
+    diagnosis files have names too; their own reader checks them)."""
+    assert set(FORMATS.values()) == set(RESULT_FORMATS)
+    assert set(RESULT_FORMATS) <= set(FORMAT_NAMES)
 
 
 @pytest.mark.parametrize("name", sorted(FORMATS))

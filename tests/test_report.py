@@ -151,3 +151,15 @@ def test_bad_inputs_are_one_line_errors(reported, tmp_path):
     refused = kneesim("report", str(result), "-o", str(other))
     assert refused.returncode == 2 and "not a kneesim report" in refused.stderr
     assert other.read_text() == "<html>my notes</html>"
+
+
+def test_an_output_that_is_not_a_regular_file_is_refused_without_opening_it(tmp_path):
+    """A FIFO as -o would block a reader forever: refused from its type, exit 2."""
+    import os
+
+    fifo = tmp_path / "page.html"
+    os.mkfifo(fifo)
+    golden = Path(__file__).parent / "data" / "golden_sweep.h5"
+    r = kneesim("report", str(golden), "-o", str(fifo))
+    assert r.returncode == 2
+    assert "not a regular file" in r.stderr and "Traceback" not in r.stderr

@@ -257,14 +257,23 @@ def render_report(path: Path, figures: Iterable[Path], note: str = "") -> str:
             f"<h1>{html.escape(title)}</h1>\n{body}\n</body>\n</html>\n")  # fmt: skip
 
 
+def _head(path: Path, n_bytes: int = 2000) -> str:
+    """The first ``n_bytes`` of a file as text (a large file is not read whole)."""
+    with open(path, "rb") as handle:
+        return handle.read(n_bytes).decode("utf-8", errors="replace")
+
+
 def check_report_output(output: Path, result: Path) -> None:
     """Refuse to replace anything but an earlier kneesim report (or the result itself)."""
     output = Path(output)
     if output.is_dir():
         raise KneesimUserError("the output is a directory; give a file name inside it",
                                source=str(output), key="-o")  # fmt: skip
+    if output.exists() and not output.is_file():  # a FIFO or a device: never opened
+        raise KneesimUserError("the output exists and is not a regular file; choose another "
+                               "-o", source=str(output), key="-o")  # fmt: skip
     if output.exists() and (output.resolve() == Path(result).resolve()
-                            or GENERATOR not in output.read_text(errors="replace")[:2000]):
+                            or GENERATOR not in _head(output)):
         raise KneesimUserError("the output exists and is not a kneesim report; kneesim does "
                                "not replace it: remove it or choose another -o",
                                source=str(output), key="-o")  # fmt: skip
