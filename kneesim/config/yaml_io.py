@@ -37,12 +37,11 @@ def _key_and_message(err: dict) -> tuple[str, str]:
         key = ".".join(x for x in (key, named["key"]) if x)
         msg = named["rest"]
     key = key or "(top level)"
-    if named:
-        pass  # the message says what is wrong; the input is the enclosing mapping
-    elif err["type"] == "extra_forbidden":
+    # a check across fields already says what is wrong (its input is the enclosing mapping)
+    if not named and err["type"] == "extra_forbidden":
         msg = ("unknown key; remove it or check its spelling (see `kneesim schema`, or "
                "`kneesim schema --sweep` for a sweep file)")
-    elif "input" in err and err["type"] != "missing" and err["loc"]:
+    elif not named and "input" in err and err["type"] != "missing" and err["loc"]:
         msg = f"{msg} (got {excerpt(err['input'])})"
     return key, msg
 

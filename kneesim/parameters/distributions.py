@@ -23,6 +23,7 @@ the same unit sample gives the same knee on every platform.
 from __future__ import annotations
 
 import math
+from abc import ABC, abstractmethod
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -47,7 +48,7 @@ class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
-class _Truncatable(_Strict):
+class _Truncatable(_Strict, ABC):
     truncate: tuple[float, float] | None = Field(
         None, description="[lower, upper]: the distribution conditioned on this interval")
 
@@ -62,8 +63,9 @@ class _Truncatable(_Strict):
                 raise ValueError("the truncation interval holds no probability; widen it")
         return self
 
-    def _frozen(self):  # pragma: no cover - overridden
-        raise NotImplementedError
+    @abstractmethod
+    def _frozen(self):
+        """The scipy.stats distribution before truncation (each distribution defines it)."""
 
     def ppf(self, u: np.ndarray) -> np.ndarray:
         """Inverse distribution function at unit draws ``u`` (truncation applied)."""
