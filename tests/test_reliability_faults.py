@@ -159,6 +159,27 @@ def test_ctrl_c_in_a_single_run_marks_the_partial_result(tmp_path):
     assert os.path.getsize(out) > 0
 
 
+def test_ctrl_c_that_lands_in_a_finaliser_stops_the_run_without_a_traceback(tmp_path, capsys):
+    """SIGINT delivered inside a ``__del__`` cannot propagate; Python would print it as an
+    "Exception ignored" traceback. The run is still stopped, at its next check."""
+    from kneesim.study.interrupts import Interrupted, check_requested, run_interruptible
+
+    class InterruptedWhileCollected:
+        def __del__(self):
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(0.01)  # the handler runs here, inside the finaliser
+
+    def run():
+        InterruptedWhileCollected()  # collected at once: the interrupt is unraisable
+        check_requested()
+        raise AssertionError("the recorded interrupt did not stop the run")
+
+    with pytest.raises(Interrupted):
+        run_interruptible(run, tmp_path / "absent.h5")
+    err = capsys.readouterr().err
+    assert "Traceback" not in err and "Exception ignored" not in err
+    assert sys.unraisablehook is not None and signal.getsignal(signal.SIGINT) is not None
+
 
 @pytest.mark.slow
 def test_ctrl_c_in_a_serial_sweep(tmp_path):

@@ -3,7 +3,10 @@
 Ctrl-C: stop, keep what was written, mark it, exit 130. The compiled integrators call back
 into Python for progress; a ``KeyboardInterrupt`` raised inside such a callback reaches the
 caller wrapped in a ``SystemError``. So SIGINT is recorded by a handler, and either
-exception counts as an interrupt only if it was.
+exception counts as an interrupt only if it was. A ``KeyboardInterrupt`` raised where
+Python cannot propagate it (a weakref or ``__del__`` callback) would be printed as an
+"Exception ignored" traceback; during the run such an interrupt is silenced instead, and
+the recorded request stops the run at the next progress report (:func:`check_requested`).
 
 Watchdog: :func:`time_limit` stops the work of one thread once it has run a stated
 wall-clock time (:mod:`kneesim.config.limits` derives the default from the work estimate).
@@ -20,6 +23,7 @@ import ctypes
 import math
 import os
 import signal
+import sys
 import threading
 import time
 from collections.abc import Callable, Iterator
@@ -115,8 +119,16 @@ def _run_interruptible(run: Callable[[], T], output: Path) -> T:
         hit.set()
         raise KeyboardInterrupt
 
+    previous_hook = sys.unraisablehook
+
+    def on_unraisable(unraisable) -> None:
+        if not (hit.is_set() and isinstance(unraisable.exc_value, KeyboardInterrupt)):
+            previous_hook(unraisable)
+
     in_main = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGINT, on_sigint) if in_main else None
+    if in_main:
+        sys.unraisablehook = on_unraisable
     try:
         return run()
     except (KeyboardInterrupt, SystemError) as exc:
@@ -125,6 +137,7 @@ def _run_interruptible(run: Callable[[], T], output: Path) -> T:
     finally:
         if in_main:
             signal.signal(signal.SIGINT, previous)
+            sys.unraisablehook = previous_hook
     hit.clear()
     raise Interrupted(output, mark_interrupted(output))
 
