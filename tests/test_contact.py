@@ -8,6 +8,7 @@ material polygons are intersected.
 from __future__ import annotations
 
 import inspect
+import os
 from dataclasses import fields
 from fractions import Fraction
 from functools import cache
@@ -49,6 +50,9 @@ ONSET_STEP_M = 1e-8
 """Step of the approach sweep through first contact."""
 
 ORACLE_AREA_RTOL = 1e-3
+#: Random poses per oracle test in `make test`; a soak sets KNEESIM_ORACLE_EXAMPLES higher
+#: (docs/development.md): 300 femur-tibia poses take ~8 s, 1500 about 40 s.
+ORACLE_EXAMPLES = int(os.environ.get("KNEESIM_ORACLE_EXAMPLES", "300"))
 ORACLE_CENTROID_ATOL_M = 1e-5
 ORACLE_COARSE_SAMPLES = 4000
 """Samples over a whole outline: spacing <= 22 um on the default curves."""
@@ -584,7 +588,8 @@ def test_onset_is_continuous_and_not_missed(theta):
 # ----------------------------------------------------------------------------------------------
 
 
-@settings(max_examples=1500, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=ORACLE_EXAMPLES, deadline=None,
+          suppress_health_check=[HealthCheck.too_slow])
 @given(**POSES)
 def test_femur_on_tibia_matches_shapely(theta, x, log_depth, motion_angle, shift_x, shift_y):
     pose_a, pose_b = _placed_pair(
@@ -593,7 +598,8 @@ def test_femur_on_tibia_matches_shapely(theta, x, log_depth, motion_angle, shift
     _assert_matches_oracle("femur", pose_a, "tibia", pose_b)
 
 
-@settings(max_examples=500, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=ORACLE_EXAMPLES // 2, deadline=None,
+          suppress_health_check=[HealthCheck.too_slow])
 @given(
     theta=st.floats(-0.3, 0.3),
     x=st.floats(-8e-3, 8e-3),

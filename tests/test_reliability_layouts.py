@@ -11,8 +11,6 @@ length, a size beyond the stated limits) is refused by ``plot``, ``compare`` and
 from __future__ import annotations
 
 import shutil
-import subprocess
-import sys
 from pathlib import Path
 
 import h5py
@@ -35,7 +33,6 @@ from kneesim.output.result_files import (
 pytestmark = pytest.mark.slow
 
 ROOT = Path(__file__).resolve().parent.parent
-KNEESIM = [str(Path(sys.executable).parent / "kneesim")]
 RUN_WITH_HISTORIES = """\
 exercise: nervous_leg
 ligament_model: elastic
@@ -58,10 +55,10 @@ sweep:
 """
 
 
-def _kneesim(*args: str) -> subprocess.CompletedProcess:
-    proc = subprocess.run([*KNEESIM, *args], capture_output=True, text=True, timeout=600)
-    assert proc.returncode == 0, proc.stderr
-    return proc
+def _kneesim(*args: str) -> None:
+    """Run a command in this process (its compiled kernels are loaded once for all)."""
+    result = CliRunner().invoke(app, list(args))
+    assert result.exit_code == 0, result.output
 
 
 @pytest.fixture(scope="module")

@@ -509,6 +509,43 @@ def read_rate_curves_csv(path: str | Path) -> tuple[RateCurve, ...]:
     path = Path(path)
     source = str(path)
     lines = _data_lines(path)
+    header, index = _read_header(lines, source)
+    points: dict[float, list[tuple[float, float]]] = {}
+    last_line: dict[float, int] = {}
+    for number, fields in zip(
+        (n for n, _ in lines[1:]), csv.reader(line for _, line in lines[1:]), strict=True
+    ):
+        if len(fields) < len(header):
+            raise KneesimUserError(
+                f"expected {len(header)} comma-separated fields, found {len(fields)}",
+                source=source,
+                key=f"line {number}",
+            )
+        rate, strain, value = _read_point(fields, index, source, number)
+        curve = points.setdefault(rate, [])
+        if curve and strain <= curve[-1][0]:
+            raise KneesimUserError(
+                f"strain {strain:g} does not increase within the curve at {rate:g} 1/s "
+                f"(previous point {curve[-1][0]:g} on line {last_line[rate]}); sort each "
+                "curve by increasing strain and remove duplicate strains",
+                source=source,
+                key=f"line {number}",
+            )
+        curve.append((strain, value))
+        last_line[rate] = number
+    _check_curve_counts(points, last_line, source)
+    return tuple(
+        RateCurve(
+            strain_rate_per_s=rate,
+            strain=np.array([s for s, _ in points[rate]]),
+            values=np.array([v for _, v in points[rate]]),
+        )
+        for rate in sorted(points)
+    )
+
+
+def _read_header(lines: list[tuple[int, str]], source: str) -> tuple[list[str], dict[str, int]]:
+    """The header's column names and the index of each required column."""
     if not lines:
         raise KneesimUserError(
             f"no header and no data; the first non-comment line must be "
@@ -525,46 +562,35 @@ def read_rate_curves_csv(path: str | Path) -> tuple[RateCurve, ...]:
             source=source,
             key=", ".join(missing),
         )
-    index = {name: header.index(name) for name in REQUIRED_COLUMNS}
-    points: dict[float, list[tuple[float, float]]] = {}
-    last_line: dict[float, int] = {}
-    for number, fields in zip(
-        (n for n, _ in lines[1:]), csv.reader(line for _, line in lines[1:]), strict=True
-    ):
-        if len(fields) < len(header):
-            raise KneesimUserError(
-                f"expected {len(header)} comma-separated fields, found {len(fields)}",
-                source=source,
-                key=f"line {number}",
-            )
-        rate = _parse_float(fields[index[RATE_COLUMN]], source, number, RATE_COLUMN)
-        strain = _parse_float(fields[index[STRAIN_COLUMN]], source, number, STRAIN_COLUMN)
-        value = _parse_float(fields[index[VALUE_COLUMN]], source, number, VALUE_COLUMN)
-        if rate == 0.0:
-            raise KneesimUserError(
-                "strain rate 0 1/s labels neither a loading curve (rate > 0) nor an "
-                "unloading branch (rate < 0); give the rate of the test",
-                source=source,
-                key=f"line {number}, column {RATE_COLUMN}",
-            )
-        if strain < 0.0:
-            raise KneesimUserError(
-                f"strain {strain:g} is negative; curves start at zero strain (slack length) "
-                "and use tensile strain >= 0",
-                source=source,
-                key=f"line {number}, column {STRAIN_COLUMN}",
-            )
-        curve = points.setdefault(rate, [])
-        if curve and strain <= curve[-1][0]:
-            raise KneesimUserError(
-                f"strain {strain:g} does not increase within the curve at {rate:g} 1/s "
-                f"(previous point {curve[-1][0]:g} on line {last_line[rate]}); sort each "
-                "curve by increasing strain and remove duplicate strains",
-                source=source,
-                key=f"line {number}",
-            )
-        curve.append((strain, value))
-        last_line[rate] = number
+    return header, {name: header.index(name) for name in REQUIRED_COLUMNS}
+
+
+def _read_point(fields: list[str], index: dict[str, int], source: str,
+                number: int) -> tuple[float, float, float]:  # fmt: skip
+    """Rate [1/s], strain [-] and value of one data line, checked."""
+    rate = _parse_float(fields[index[RATE_COLUMN]], source, number, RATE_COLUMN)
+    strain = _parse_float(fields[index[STRAIN_COLUMN]], source, number, STRAIN_COLUMN)
+    value = _parse_float(fields[index[VALUE_COLUMN]], source, number, VALUE_COLUMN)
+    if rate == 0.0:
+        raise KneesimUserError(
+            "strain rate 0 1/s labels neither a loading curve (rate > 0) nor an "
+            "unloading branch (rate < 0); give the rate of the test",
+            source=source,
+            key=f"line {number}, column {RATE_COLUMN}",
+        )
+    if strain < 0.0:
+        raise KneesimUserError(
+            f"strain {strain:g} is negative; curves start at zero strain (slack length) "
+            "and use tensile strain >= 0",
+            source=source,
+            key=f"line {number}, column {STRAIN_COLUMN}",
+        )
+    return rate, strain, value
+
+
+def _check_curve_counts(points: dict[float, list], last_line: dict[float, int],
+                        source: str) -> None:  # fmt: skip
+    """Enough rates for the regression, and enough points on each curve."""
     if len(points) < MIN_RATES:
         raise KneesimUserError(
             f"found {len(points)} distinct strain rate(s) {sorted(points)}; the regression "
@@ -580,14 +606,6 @@ def read_rate_curves_csv(path: str | Path) -> tuple[RateCurve, ...]:
                 source=source,
                 key=f"line {last_line[rate]}",
             )
-    return tuple(
-        RateCurve(
-            strain_rate_per_s=rate,
-            strain=np.array([s for s, _ in points[rate]]),
-            values=np.array([v for _, v in points[rate]]),
-        )
-        for rate in sorted(points)
-    )
 
 
 def fit_viscoelastic_csv(path: str | Path, reference_rate: float | None = None) -> ViscoelasticFit:

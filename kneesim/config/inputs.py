@@ -150,73 +150,89 @@ def check_yaml_structure(text: str, source: str) -> None:
     key written twice in one mapping is an error (a YAML parser would silently keep the
     last one), reported with the line of the second.
     """
-    sizes: dict[str, int] = {}
-    # open collections: [anchor, expanded size so far, keys seen (mappings) or None,
-    # whether the next child is a key (mappings)]
-    open_nodes: list[list] = []
-    expanded = 0
+    check = _StructureCheck(source)
+    try:
+        for event in yaml.parse(text, Loader=YAML_LOADER):
+            check.event(event)
+    except yaml.YAMLError as exc:
+        raise _yaml_error(exc, source) from None
 
-    def add(n: int, event) -> None:
-        nonlocal expanded
-        expanded += n
-        if open_nodes:
-            open_nodes[-1][1] += n
-        if expanded > MAX_YAML_NODES:
+
+class _OpenNode:
+    """A collection whose end event has not come yet."""
+
+    def __init__(self, anchor: str | None, is_mapping: bool):
+        self.anchor = anchor
+        self.size = 1  # expanded values so far, itself included
+        self.keys: dict[str, int] | None = {} if is_mapping else None  # key -> line
+        self.next_is_key = True  # mappings alternate key, value
+
+
+class _StructureCheck:
+    """The state of :func:`check_yaml_structure` over one document's events."""
+
+    def __init__(self, source: str):
+        self.source = source
+        self.sizes: dict[str, int] = {}  # anchor -> expanded size
+        self.open: list[_OpenNode] = []
+        self.expanded = 0
+
+    def event(self, event) -> None:
+        if isinstance(event, _COLLECTION_START):
+            if len(self.open) >= MAX_YAML_DEPTH:
+                raise KneesimUserError(
+                    f"the YAML nests deeper than {MAX_YAML_DEPTH} levels at line "
+                    f"{event.start_mark.line + 1}; flatten it", source=self.source)  # fmt: skip
+            self._child_starts(event)
+            self._add(1, event)
+            self.open.append(_OpenNode(event.anchor, isinstance(event, yaml.MappingStartEvent)))
+        elif isinstance(event, _COLLECTION_END):
+            node = self.open.pop()
+            if node.anchor is not None:
+                self.sizes[node.anchor] = node.size
+            self._child_ends()
+        elif isinstance(event, yaml.ScalarEvent):
+            self._child_starts(event)
+            self._add(1, event)
+            if event.anchor is not None:
+                self.sizes[event.anchor] = 1
+            self._child_ends()
+        elif isinstance(event, yaml.AliasEvent):
+            if event.anchor not in self.sizes:
+                raise KneesimUserError(
+                    f"alias *{event.anchor} at line {event.start_mark.line + 1} refers to "
+                    "an undefined or enclosing anchor; define the anchor before its use "
+                    "and outside it", source=self.source)  # fmt: skip
+            self._add(self.sizes[event.anchor], event)
+            self._child_ends()
+
+    def _add(self, n: int, event) -> None:
+        self.expanded += n
+        if self.open:
+            self.open[-1].size += n
+        if self.expanded > MAX_YAML_NODES:
             line = event.start_mark.line + 1 if event.start_mark else "?"
             raise KneesimUserError(f"the YAML expands to more than {MAX_YAML_NODES} values "
                                    f"(aliases at line {line} and before); write the values "
-                                   "out or use fewer aliases", source=source)  # fmt: skip
+                                   "out or use fewer aliases", source=self.source)  # fmt: skip
 
-    def child_starts(event) -> None:
+    def _child_starts(self, event) -> None:
         """A node begins inside the innermost collection: check a mapping key."""
-        if not open_nodes or open_nodes[-1][2] is None:
+        if not self.open or self.open[-1].keys is None:
             return
-        parent = open_nodes[-1]
-        if parent[3] and isinstance(event, yaml.ScalarEvent) and event.value != "<<":
+        parent = self.open[-1]
+        if parent.next_is_key and isinstance(event, yaml.ScalarEvent) and event.value != "<<":
             key = _scalar_key(event)
-            if key in parent[2]:
+            if key in parent.keys:
                 raise KneesimUserError(
                     f"duplicate key {cut_middle(key, MAX_NAMED_PATH_CHARS)!r} at line "
-                    f"{event.start_mark.line + 1} (first at line {parent[2][key]}); keep one",
-                    source=source)  # fmt: skip
-            parent[2][key] = event.start_mark.line + 1
+                    f"{event.start_mark.line + 1} (first at line {parent.keys[key]}); keep one",
+                    source=self.source)  # fmt: skip
+            parent.keys[key] = event.start_mark.line + 1
 
-    def child_ends() -> None:
-        if open_nodes and open_nodes[-1][2] is not None:
-            open_nodes[-1][3] = not open_nodes[-1][3]
-
-    try:
-        for event in yaml.parse(text, Loader=YAML_LOADER):
-            if isinstance(event, _COLLECTION_START):
-                if len(open_nodes) >= MAX_YAML_DEPTH:
-                    raise KneesimUserError(
-                        f"the YAML nests deeper than {MAX_YAML_DEPTH} levels at line "
-                        f"{event.start_mark.line + 1}; flatten it", source=source)  # fmt: skip
-                child_starts(event)
-                add(1, event)
-                is_mapping = isinstance(event, yaml.MappingStartEvent)
-                open_nodes.append([event.anchor, 1, {} if is_mapping else None, True])
-            elif isinstance(event, _COLLECTION_END):
-                anchor, size, _, _ = open_nodes.pop()
-                if anchor is not None:
-                    sizes[anchor] = size
-                child_ends()
-            elif isinstance(event, yaml.ScalarEvent):
-                child_starts(event)
-                add(1, event)
-                if event.anchor is not None:
-                    sizes[event.anchor] = 1
-                child_ends()
-            elif isinstance(event, yaml.AliasEvent):
-                if event.anchor not in sizes:
-                    raise KneesimUserError(
-                        f"alias *{event.anchor} at line {event.start_mark.line + 1} refers to "
-                        "an undefined or enclosing anchor; define the anchor before its use "
-                        "and outside it", source=source)  # fmt: skip
-                add(sizes[event.anchor], event)
-                child_ends()
-    except yaml.YAMLError as exc:
-        raise _yaml_error(exc, source) from None
+    def _child_ends(self) -> None:
+        if self.open and self.open[-1].keys is not None:
+            self.open[-1].next_is_key = not self.open[-1].next_is_key
 
 
 def key_lines(text: str) -> dict[tuple, int]:

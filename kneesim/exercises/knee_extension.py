@@ -78,6 +78,11 @@ GUESS_SAMPLES = 400
 KNEE_FLEXION_MAX_RAD = np.deg2rad(160.0)
 #: Iteration limit of the full-extension event search [-].
 EVENT_MAX_ITERATIONS = 60
+#: Samples per call of the compiled integrator [-]: between calls the run looks for full
+#: extension and for a folded knee (a bookkeeping choice; results do not depend on it).
+SAMPLES_PER_CALL = 50
+#: Time short of ``max_duration_s`` counted as its end [s] (round-off of summed intervals).
+END_TIME_TOLERANCE_S = 1e-12
 #: Residual accepted as equilibrium: force [N] and moment [N m] per body.
 EQUILIBRIUM_FORCE_TOL_N = 1e-6
 #: Moment-to-force scale in the residual [m] (the size of the joint).
@@ -299,12 +304,11 @@ def run_knee_extension(
     y = _start_state(model, equilibrium)
     scratch = model.scratch()
     dt = settings.sample_interval_s
-    chunk = 50
     times, states = [np.zeros(1)], [y[None, :]]
     stats = {"n_rhs": 0, "n_accepted": 0, "n_rejected": 0}
     status, message, reached, t = "ok", "", False, 0.0
-    while t < settings.max_duration_s - 1e-12 and not reached:
-        t_eval = np.minimum(t + dt * np.arange(1, chunk + 1), settings.max_duration_s)
+    while t < settings.max_duration_s - END_TIME_TOLERANCE_S and not reached:
+        t_eval = np.minimum(t + dt * np.arange(1, SAMPLES_PER_CALL + 1), settings.max_duration_s)
         t_eval = np.unique(t_eval)
         seg = integrate(model.data, scratch, t, y, t_eval, options)
         for key in stats:
@@ -317,10 +321,7 @@ def run_knee_extension(
             times.append(t_eval[:k])
             states.append(samples[:k])
             t, y = float(t_eval[k - 1]), samples[k - 1]
-            status = "failed"
-            message = (f"the knee flexed past {np.rad2deg(KNEE_FLEXION_MAX_RAD):g} deg at "
-                       f"t = {t:.4g} s instead of extending: the quadriceps cannot extend "
-                       "this knee from the start pose and the tibia leaves the femur")
+            status, message = "failed", _folded_message(t)
             break
         hit = np.nonzero(flex <= 0.0)[0]
         if hit.size:
@@ -341,16 +342,31 @@ def run_knee_extension(
             break
     if status == "ok" and not reached:
         message = f"full extension not reached within {settings.max_duration_s} s"
-    time_s = np.concatenate(times)
-    states_arr = np.concatenate(states)
-    pose, _, fibre, contact, _, _ = record_details(model.data, scratch, time_s, states_arr)
-    quad = record_quadriceps(model.data, scratch, time_s, states_arr)
+    result = _extension_result(model, equilibrium, settings, np.concatenate(times),
+                               np.concatenate(states), reached, status, message,
+                               stats)  # fmt: skip
+    stats["wall_time_s"] = time.perf_counter() - start  # the result holds this dict
+    return result
+
+
+def _folded_message(t: float) -> str:
+    """Why a run whose knee flexed past :data:`KNEE_FLEXION_MAX_RAD` at ``t`` [s] failed."""
+    return (f"the knee flexed past {np.rad2deg(KNEE_FLEXION_MAX_RAD):g} deg at t = {t:.4g} s "
+            "instead of extending: the quadriceps cannot extend this knee from the start "
+            "pose and the tibia leaves the femur")  # fmt: skip
+
+
+def _extension_result(model, equilibrium, settings, time_s, states, reached, status, message,
+                      stats) -> KneeExtensionResult:  # fmt: skip
+    """The run's histories, recorded from its states, as a :class:`KneeExtensionResult`."""
+    scratch = model.scratch()
+    pose, _, fibre, contact, _, _ = record_details(model.data, scratch, time_s, states)
+    quad = record_quadriceps(model.data, scratch, time_s, states)
     patella = model.body_names.index("patella")
     patella_flexion = model.data.fixed_pose[0, 2] - pose[:, patella, 2]
-    stats["wall_time_s"] = time.perf_counter() - start
     return KneeExtensionResult(
         settings=settings, model=model, equilibrium=equilibrium, time_s=time_s,
-        states=states_arr, pose=pose, fibre=fibre, contact=contact, quad=quad,
+        states=states, pose=pose, fibre=fibre, contact=contact, quad=quad,
         flexion_rad=quad[:, QF_FLEXION], patella_flexion_rad=patella_flexion,
         reached_full_extension=reached, status=status, message=message, stats=stats,
     )  # fmt: skip

@@ -134,18 +134,13 @@ def run_nervous_leg(
     """
     start = time.perf_counter()
     period = 1.0 / settings.frequency_hz
-    omega = 2 * np.pi * settings.frequency_hz
     n = settings.samples_per_period
     y = initial_state(model, {"femur": equilibrium.femur_pose, "tibia": equilibrium.tibia_pose})
     scratch = model.scratch()
     femur = model.body_names.index("femur")
     tracker = SteadyStateTracker.start(settings.steady_rtol, settings.steady_consecutive)
-    ramp_periods = int(np.ceil(settings.ramp_periods))
-    max_periods = max(int(np.floor(settings.max_duration_s / period)), ramp_periods + 1)
     undamped = is_undamped(model)
-    if undamped:  # the window, or min_periods if more
-        window = max(ramp_periods + settings.undamped_window_periods, settings.min_periods)
-        max_periods = min(max_periods, window)
+    ramp_periods, max_periods = _period_budget(settings, undamped)
     times, states = [np.zeros(1)], [y[None, :]]
     stats = {"n_rhs": 0, "n_accepted": 0, "n_rejected": 0}
     status, message, t = "ok", "", 0.0
@@ -172,34 +167,64 @@ def run_nervous_leg(
     pose, velocity, fibre, contact, reaction, _ = record_details(
         model.data, scratch, time_s, states_arr
     )
-    ankle_base = model.data.pin_base[model.body_names.index("tibia")]
-    s = np.array([excitation(tk, omega, settings.ramp_periods * period)[0] for tk in time_s])
-    ankle = np.stack([np.full_like(s, ankle_base[0]), ankle_base[1] + settings.amplitude_m * s], 1)
-    rel, h_rel, phase = np.nan, np.nan, np.nan
-    if len(tracker.amplitudes) > 0 and settings.amplitude_m > 0:
-        last = slice(len(time_s) - n, len(time_s))
-        femur_y = pose[last, femur, 1]
-        rel = tracker.amplitudes[-1] / settings.amplitude_m
-        h_amp, h_phase = first_harmonic(time_s[last], femur_y - femur_y.mean(), omega)
-        h_rel, phase = h_amp / settings.amplitude_m, h_phase
-    if status == "ok" and not tracker.reached and undamped:
-        message = (
-            f"undamped: no steady state; measured over the fixed window of "
-            f"{max_periods - ramp_periods} periods after the ramp (t = {t:.4g} s)"
-        )
-    elif status == "ok" and not tracker.reached:
-        message = (
-            f"steady state not reached within {settings.max_duration_s} s "
-            f"(last change {_last_change(tracker):.2e} > {settings.steady_rtol})"
-        )
+    rel, h_rel, phase = _measured_amplitude(pose[:, femur, 1], time_s, tracker, settings)
+    if status == "ok" and not tracker.reached:
+        message = _not_steady_message(settings, tracker, undamped, max_periods - ramp_periods, t)
     stats["wall_time_s"] = time.perf_counter() - start
     return NervousLegResult(
         settings=settings, model=model, time_s=time_s, states=states_arr, pose=pose,
-        velocity=velocity, fibre=fibre, contact=contact, reaction=reaction, ankle_m=ankle,
+        velocity=velocity, fibre=fibre, contact=contact, reaction=reaction,
+        ankle_m=_ankle_path(model, settings, time_s),
         period_amplitudes_m=np.array(tracker.amplitudes), steady_state_reached=tracker.reached,
         relative_amplitude=rel, harmonic_relative_amplitude=h_rel, harmonic_phase_rad=phase,
         status=status, message=message, t_reached_s=t, stats=stats,
     )  # fmt: skip
+
+
+def _period_budget(settings: NervousLegSettings, undamped: bool) -> tuple[int, int]:
+    """Whole periods of the ramp, and the most periods to integrate: ``max_duration_s``, or
+    for an undamped model the ramp and its measuring window (``min_periods`` if more)."""
+    ramp_periods = int(np.ceil(settings.ramp_periods))
+    period = 1.0 / settings.frequency_hz
+    max_periods = max(int(np.floor(settings.max_duration_s / period)), ramp_periods + 1)
+    if undamped:
+        window = max(ramp_periods + settings.undamped_window_periods, settings.min_periods)
+        max_periods = min(max_periods, window)
+    return ramp_periods, max_periods
+
+
+def _ankle_path(model: AssembledModel, settings: NervousLegSettings,
+                time_s: np.ndarray) -> np.ndarray:  # fmt: skip
+    """The driven ankle's position at ``time_s`` [m], shape (n, 2)."""
+    period = 1.0 / settings.frequency_hz
+    omega = 2 * np.pi * settings.frequency_hz
+    ankle_base = model.data.pin_base[model.body_names.index("tibia")]
+    s = np.array([excitation(tk, omega, settings.ramp_periods * period)[0] for tk in time_s])
+    return np.stack([np.full_like(s, ankle_base[0]), ankle_base[1] + settings.amplitude_m * s],
+                    1)  # fmt: skip
+
+
+def _measured_amplitude(femur_y: np.ndarray, time_s: np.ndarray, tracker: SteadyStateTracker,
+                        settings: NervousLegSettings) -> tuple[float, float, float]:  # fmt: skip
+    """Relative amplitude (half peak-to-peak of the last period over the drive amplitude),
+    its first-harmonic counterpart and the harmonic's phase [rad]; NaN if not measured."""
+    if len(tracker.amplitudes) == 0 or settings.amplitude_m <= 0:
+        return np.nan, np.nan, np.nan
+    last = slice(len(time_s) - settings.samples_per_period, len(time_s))
+    omega = 2 * np.pi * settings.frequency_hz
+    rel = tracker.amplitudes[-1] / settings.amplitude_m
+    h_amp, h_phase = first_harmonic(time_s[last], femur_y[last] - femur_y[last].mean(), omega)
+    return rel, h_amp / settings.amplitude_m, h_phase
+
+
+def _not_steady_message(settings: NervousLegSettings, tracker: SteadyStateTracker,
+                        undamped: bool, window_periods: int, t: float) -> str:  # fmt: skip
+    """Why a case that ended without error is flagged not steady."""
+    if undamped:
+        return (f"undamped: no steady state; measured over the fixed window of "
+                f"{window_periods} periods after the ramp (t = {t:.4g} s)")  # fmt: skip
+    return (f"steady state not reached within {settings.max_duration_s} s "
+            f"(last change {_last_change(tracker):.2e} > {settings.steady_rtol})")  # fmt: skip
 
 
 def is_undamped(model: AssembledModel) -> bool:

@@ -143,30 +143,12 @@ def build_knee_model(params: ParameterSet, profiles: BoneProfiles) -> KneeModel:
         "tibia": _segment_body("tibia", params.segments.tibia, params, knee_centre,
                                np.array([0.0, -1.0])),
     }  # fmt: skip
-    missing = [n for n in FIBRE_NAMES if n not in params.ligaments.fibres]
-    if missing:
-        raise KneesimUserError(f"missing fibres {missing}", key="ligaments.fibres")
-    eps_l = params.ligaments.transition_strain_eps0
-    ligament_of = {f: lig for lig, fibres in LIGAMENT_FIBRES.items() for f in fibres}
-    fibres = []
-    for name in FIBRE_NAMES:
-        spec = params.ligaments.fibres[name]
-        femur_pt = np.asarray(spec.femur_m, dtype=float)
-        tibia_pt = np.asarray(spec.tibia_m, dtype=float)
-        reference_length = float(np.hypot(*(tibia_pt - femur_pt)))
-        constants = constants_from_blankevoort(
-            spec.stiffness_n, eps_l, reference_length, spec.reference_strain
-        )
-        fibres.append(Fibre(name, ligament_of[name], femur_pt, tibia_pt, constants, spec.bundle))
+    fibres = _fibres(params)
     curves = {
-        name: BoneCurve(
-            name,
-            np.asarray(c.x_coefficients_m, dtype=float),
-            np.asarray(c.y_coefficients_m, dtype=float),
-            c.material_side,
-        )
+        name: BoneCurve(name, np.asarray(c.x_coefficients_m, dtype=float),
+                        np.asarray(c.y_coefficients_m, dtype=float), c.material_side)
         for name, c in profiles.curves.items()
-    }
+    }  # fmt: skip
     for needed in ("femur", "tibia"):
         if needed not in curves:
             raise KneesimUserError(f"bone profile '{needed}' missing", key="curves")
@@ -184,7 +166,7 @@ def build_knee_model(params: ParameterSet, profiles: BoneProfiles) -> KneeModel:
     quadriceps = None if params.quadriceps is None else _quadriceps(params, curves)
     return KneeModel(
         bodies=bodies,
-        fibres=tuple(fibres),
+        fibres=fibres,
         curves=curves,
         tibiofemoral_contact=ContactLaw(tf.stiffness_n_per_m2, tf.damping_s_per_m),
         coarse_points=params.contact.coarse_points,
@@ -197,6 +179,26 @@ def build_knee_model(params: ParameterSet, profiles: BoneProfiles) -> KneeModel:
         patellar_tendon=tendon,
         quadriceps=quadriceps,
     )
+
+
+def _fibres(params: ParameterSet) -> tuple[Fibre, ...]:
+    """The ten fibres, in :data:`FIBRE_NAMES` order, with their Blankevoort constants."""
+    missing = [n for n in FIBRE_NAMES if n not in params.ligaments.fibres]
+    if missing:
+        raise KneesimUserError(f"missing fibres {missing}", key="ligaments.fibres")
+    eps_l = params.ligaments.transition_strain_eps0
+    ligament_of = {f: lig for lig, fibres in LIGAMENT_FIBRES.items() for f in fibres}
+    fibres = []
+    for name in FIBRE_NAMES:
+        spec = params.ligaments.fibres[name]
+        femur_pt = np.asarray(spec.femur_m, dtype=float)
+        tibia_pt = np.asarray(spec.tibia_m, dtype=float)
+        reference_length = float(np.hypot(*(tibia_pt - femur_pt)))
+        constants = constants_from_blankevoort(
+            spec.stiffness_n, eps_l, reference_length, spec.reference_strain
+        )
+        fibres.append(Fibre(name, ligament_of[name], femur_pt, tibia_pt, constants, spec.bundle))
+    return tuple(fibres)
 
 
 def _quadriceps(params: ParameterSet, curves: dict[str, BoneCurve]) -> QuadricepsGeometry:

@@ -255,23 +255,29 @@ def constant_rate_stress_pa(
     dt = np.diff(fine, prepend=0.0) / strain_rate_per_s
     total = LONG_TERM_FRACTION * p0
     for alpha, tau in zip(PRONY_RELATIVE_MODULI, PRONY_RELAXATION_TIMES_S, strict=True):
-        # h_n = exp(-dt/tau) h_{n-1} + alpha tau/dt (1 - exp(-dt/tau)) dP0_n, dt uniform
-        # within an output interval; all intervals here have equal width, so dt is constant
-        # after the first sample (dt = 0, dP0 = 0 there).
-        step = dt[1:]
-        decay = np.exp(-step / tau)
-        gain = alpha * tau / step * (-np.expm1(-step / tau))
-        if np.allclose(step, step[0], rtol=1e-9, atol=0.0):
-            h = lfilter([gain[0]], [1.0, -decay[0]], dp0[1:])
-        else:
-            h = np.empty_like(step)
-            acc = 0.0
-            for n in range(step.size):
-                acc = decay[n] * acc + gain[n] * dp0[n + 1]
-                h[n] = acc
-        total[1:] += h
+        total[1:] += _prony_term(alpha, tau, dt[1:], dp0[1:])
     return total[::substeps]
 
+
+
+def _prony_term(alpha: float, tau: float, step: NDArray[np.float64],
+                dp0: NDArray[np.float64]) -> NDArray[np.float64]:  # fmt: skip
+    """One Prony term's hereditary stress ``h_n`` [Pa] after each sub-step ``step`` [s].
+
+    ``h_n = exp(-dt/tau) h_{n-1} + alpha tau/dt (1 - exp(-dt/tau)) dP0_n``, with ``dP0_n``
+    the instantaneous stress increment of the sub-step. With equal sub-steps (every output
+    interval of equal width) the recursion is a first-order linear filter.
+    """
+    decay = np.exp(-step / tau)
+    gain = alpha * tau / step * (-np.expm1(-step / tau))
+    if np.allclose(step, step[0], rtol=1e-9, atol=0.0):
+        return lfilter([gain[0]], [1.0, -decay[0]], dp0)
+    h = np.empty_like(step)
+    acc = 0.0
+    for n in range(step.size):
+        acc = decay[n] * acc + gain[n] * dp0[n]
+        h[n] = acc
+    return h
 
 def _qlv_stress_uniform_steps(p0: NDArray[np.float64], dt_s: float) -> NDArray[np.float64]:
     """QLV stress for ``P0`` samples a constant time step ``dt_s`` [s] apart, from rest [Pa].

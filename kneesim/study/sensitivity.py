@@ -344,29 +344,9 @@ def run_study(study: SensitivityStudy, source: str, output: Path | None = None, 
     execution = execution or ExecutionSettings()
     plan = plan_study(study, source, role)
     out = Path(output) if output is not None else study_output_path(study, source, role)
-    previous: dict[str, SampleRecord] = {}
-    if resume and out.exists():
-        if not is_sensitivity_file(out):
-            raise KneesimUserError("--resume needs an earlier kneesim sensitivity file here",
-                                   source=str(out))  # fmt: skip
-        previous = finished_records(out)
+    reused, todo = _split_finished(plan, _previous_records(out, resume))
+    failed_draws = _failed_draw_records(plan)
     c = len(plan.layout.conditions)
-    reused, todo = [], []
-    for t in plan.tasks:
-        if t.hash in previous:
-            rec = previous[t.hash]
-            rec.index = t.index
-            reused.append(rec)
-        else:
-            todo.append(t)
-    failed_draws = []
-    for s, msg in plan.failed_draws.items():
-        for j in range(c):
-            failed_draws.append(SampleRecord(plan.layout.task_hashes[s, j], "failed", msg,
-                                             np.full(len(plan.layout.frequencies_hz), np.nan),
-                                             np.full(len(plan.layout.frequencies_hz), np.nan),
-                                             np.zeros(len(plan.layout.frequencies_hz), bool),
-                                             index=s * c + j))  # fmt: skip
     create_sensitivity_file(out, plan.layout, plan.attrs, plan.texts, reused + failed_draws)
     total = plan.layout.n_samples * c
     failures = [(f"sample {r.index // c}, {plan.layout.conditions[r.index % c]}", r.message)
@@ -405,6 +385,38 @@ def run_study(study: SensitivityStudy, source: str, output: Path | None = None, 
 OUTPUT_PEAK_HEIGHT = "peak_height"
 OUTPUT_PEAK_FREQUENCY = PEAK_FREQUENCY_OUTPUT
 
+
+
+def _previous_records(out: Path, resume: bool) -> dict[str, SampleRecord]:
+    """The finished records of an earlier file at ``out`` by task hash (``--resume``)."""
+    if not (resume and out.exists()):
+        return {}
+    if not is_sensitivity_file(out):
+        raise KneesimUserError("--resume needs an earlier kneesim sensitivity file here",
+                               source=str(out))  # fmt: skip
+    return finished_records(out)
+
+
+def _split_finished(plan: StudyPlan, previous: dict[str, SampleRecord]) -> tuple[list, list]:
+    """The plan's tasks as (records reused from ``previous``, tasks still to run)."""
+    reused, todo = [], []
+    for t in plan.tasks:
+        if t.hash in previous:
+            rec = previous[t.hash]
+            rec.index = t.index
+            reused.append(rec)
+        else:
+            todo.append(t)
+    return reused, todo
+
+
+def _failed_draw_records(plan: StudyPlan) -> list[SampleRecord]:
+    """A failed record for every condition of each sample whose parameters could not be
+    drawn (``plan.failed_draws``: sample -> reason)."""
+    c, n_f = len(plan.layout.conditions), len(plan.layout.frequencies_hz)
+    return [SampleRecord(plan.layout.task_hashes[s, j], "failed", msg, np.full(n_f, np.nan),
+                         np.full(n_f, np.nan), np.zeros(n_f, bool), index=s * c + j)
+            for s, msg in plan.failed_draws.items() for j in range(c)]  # fmt: skip
 
 def output_names(frequencies_hz) -> list[str]:
     """Analysed outputs: amplitude at each frequency, then the swept peak's height and
