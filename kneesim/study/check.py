@@ -212,15 +212,29 @@ def _laxity_mm(knee: KneeModel, deficiencies: dict, flexion_deg: float, force_n:
     return run_laxity(knee, resolve_strengths(deficiencies), block).final_translation_m * MM_PER_M
 
 
+def _unrestrained(target_id: str, target: str, intact_mm: float, torn: str,
+                  exc: SolverFailure) -> TargetResult:
+    """A laxity target whose torn knee finds no equilibrium: missed, with the intact
+    knee's translation and the solver's reason (nothing restrains the torn knee)."""
+    reason = f"no result: {one_line(exc)}"
+    return TargetResult(target_id, STATIC_TESTS[target_id], target,
+                        f"intact {intact_mm:.1f} mm, {torn}: no equilibrium ({reason})", False,
+                        {"intact_mm": intact_mm, "error": reason})  # fmt: skip
+
+
 def check_lachman(knee: KneeModel) -> tuple[TargetResult]:
-    """P4a: the Lachman test, intact and with the ACL torn."""
-    intact = _laxity_mm(knee, {}, LACHMAN_FLEXION_DEG, KT1000_FORCE_N)
-    torn = _laxity_mm(knee, {"ACL": 0.0}, LACHMAN_FLEXION_DEG, KT1000_FORCE_N)
+    """P4a: the Lachman test, intact and with the ACL torn (missed, with the intact
+    figure, when the torn knee finds no equilibrium)."""
     low, high = LACHMAN_INTACT_MM
+    target = f"intact {low:g}-{high:g} mm; ACL torn >= +{LACHMAN_TORN_EXTRA_MM:g} mm"
+    intact = _laxity_mm(knee, {}, LACHMAN_FLEXION_DEG, KT1000_FORCE_N)
+    try:
+        torn = _laxity_mm(knee, {"ACL": 0.0}, LACHMAN_FLEXION_DEG, KT1000_FORCE_N)
+    except SolverFailure as exc:
+        return (_unrestrained("P4a", target, intact, "ACL torn", exc),)
     p4a = TargetResult(
-        "P4a", "Lachman 25 deg, 134 N", f"intact {low:g}-{high:g} mm; ACL torn >= "
-        f"+{LACHMAN_TORN_EXTRA_MM:g} mm", f"intact {intact:.1f} mm, ACL torn {torn:.1f} mm "
-        f"(+{torn - intact:.1f})",
+        "P4a", "Lachman 25 deg, 134 N", target,
+        f"intact {intact:.1f} mm, ACL torn {torn:.1f} mm (+{torn - intact:.1f})",
         low <= intact <= high and torn - intact >= LACHMAN_TORN_EXTRA_MM,
         {"intact_mm": intact, "acl_torn_mm": torn},
     )  # fmt: skip
@@ -228,14 +242,18 @@ def check_lachman(knee: KneeModel) -> tuple[TargetResult]:
 
 
 def check_posterior_drawer(knee: KneeModel) -> tuple[TargetResult]:
-    """P4b: the posterior drawer, intact and with the PCL torn."""
-    intact = -_laxity_mm(knee, {}, POSTERIOR_DRAWER_FLEXION_DEG, -KT1000_FORCE_N)
-    torn = -_laxity_mm(knee, {"PCL": 0.0}, POSTERIOR_DRAWER_FLEXION_DEG, -KT1000_FORCE_N)
+    """P4b: the posterior drawer, intact and with the PCL torn (missed, with the intact
+    figure, when the torn knee finds no equilibrium)."""
     low, high = POSTERIOR_TORN_EXTRA_MM
+    target = f"intact <= {POSTERIOR_INTACT_MAX_MM:g} mm; PCL torn +{low:g}-{high:g} mm"
+    intact = -_laxity_mm(knee, {}, POSTERIOR_DRAWER_FLEXION_DEG, -KT1000_FORCE_N)
+    try:
+        torn = -_laxity_mm(knee, {"PCL": 0.0}, POSTERIOR_DRAWER_FLEXION_DEG, -KT1000_FORCE_N)
+    except SolverFailure as exc:
+        return (_unrestrained("P4b", target, intact, "PCL torn", exc),)
     p4b = TargetResult(
-        "P4b", "posterior drawer 90 deg, 134 N", f"intact <= {POSTERIOR_INTACT_MAX_MM:g} mm; "
-        f"PCL torn +{low:g}-{high:g} mm", f"intact {intact:.1f} mm, PCL torn {torn:.1f} mm "
-        f"(+{torn - intact:.1f})",
+        "P4b", "posterior drawer 90 deg, 134 N", target,
+        f"intact {intact:.1f} mm, PCL torn {torn:.1f} mm (+{torn - intact:.1f})",
         intact <= POSTERIOR_INTACT_MAX_MM and low <= torn - intact <= high,
         {"intact_mm": intact, "pcl_torn_mm": torn},
     )  # fmt: skip

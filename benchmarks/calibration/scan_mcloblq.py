@@ -1,0 +1,102 @@
+"""Scan of the MCLoblq (posterior oblique ligament) femoral insertion against P1-P4.
+
+Moves the fibre's femoral insertion along the straight line from the lenhart2015
+projection (the MCLp strands' mean femoral end point, the shipped value) to the origin of
+the posterior oblique ligament that LaPrade et al. 2007 (J Bone Joint Surg Am 89:2000)
+place by the adductor tubercle, 22.1 mm proximal and 1.4 mm posterior of it in the
+Table 5 frame (docs/calibration.md), with the fibre's reference strain at each given
+value, and grades the static physiological targets (``kneesim.study.check``) at each.
+Optional extra overrides (dotted parameter keys) apply to every variant, e.g. the
+posterior capsule's reference strains or the contact stiffness (secondary restraints).
+
+One JSON line per variant on stdout (and appended to ``--out``); about 1 min per variant.
+
+    .venv/bin/python benchmarks/calibration/scan_mcloblq.py --shift-mm 0,4,8,12,16,20,22.1 \
+        --reference-strain -0.0002 --out results/scan_mcloblq.jsonl
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+
+import numpy as np
+
+from kneesim.errors import KneesimUserError
+from kneesim.model.knee import build_knee_model
+from kneesim.parameters import load_parameter_set
+from kneesim.study.check import check_physiology
+
+#: MCLoblq femoral insertion of the lenhart2015 mapping (MCLp strands' mean, projected),
+#: Table 5 frame [m] (kneesim/parameters/data/lenhart2015_knee.yaml).
+LENHART_FEMUR_M = np.array([-0.02748, 0.01828])
+#: Posterior oblique ligament origin after LaPrade et al. 2007 (adductor tubercle region,
+#: beside the superficial MCL's femoral origin), in the Table 5 frame [m]
+#: (docs/calibration.md, "Moving the fibre").
+LAPRADE_FEMUR_M = np.array([-0.0289, 0.0404])
+MM_PER_M = 1e3
+
+
+def insertion_at(shift_mm: float) -> list[float]:
+    """The point ``shift_mm`` [mm] along the line from the lenhart2015 insertion towards
+    the LaPrade 2007 origin [m]."""
+    direction = LAPRADE_FEMUR_M - LENHART_FEMUR_M
+    unit = direction / np.hypot(*direction)
+    return (LENHART_FEMUR_M + unit * shift_mm / MM_PER_M).round(6).tolist()
+
+
+def grade(overrides: dict) -> dict:
+    """Every static target's figures for one variant."""
+    params, profiles, _ = load_parameter_set(overrides=overrides, source="scan")
+    knee = build_knee_model(params, profiles)
+    out = {}
+    for t in check_physiology(knee):
+        out[t.target_id] = {"passed": bool(t.passed), "value": t.value,
+                            "figures": {k: v for k, v in t.figures.items()
+                                        if k not in ("contact_x_mm",)}}  # fmt: skip
+    return out
+
+
+def _floats(text: str) -> list[float]:
+    return [float(v) for v in text.split(",") if v.strip()]
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--shift-mm", type=_floats, required=True,
+                        help="comma list of shifts along the line [mm]")  # fmt: skip
+    parser.add_argument("--reference-strain", type=_floats, default=[-0.0002],
+                        help="comma list of MCLoblq reference strains [-]")  # fmt: skip
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="extra override for every variant (value as YAML)")  # fmt: skip
+    parser.add_argument("--out", default=None, help="JSON-lines file to append to")
+    args = parser.parse_args(argv)
+    import yaml
+
+    extra = {}
+    for item in args.set:
+        key, _, value = item.partition("=")
+        extra[key] = yaml.safe_load(value)
+    for shift in args.shift_mm:
+        for eps_ref in args.reference_strain:
+            overrides = {"ligaments.fibres.MCLoblq.femur_m": insertion_at(shift),
+                         "ligaments.fibres.MCLoblq.reference_strain": eps_ref, **extra}
+            start = time.perf_counter()
+            try:
+                result = grade(overrides)
+            except KneesimUserError as exc:
+                result = {"error": str(exc)}
+            line = json.dumps({"shift_mm": shift, "reference_strain": eps_ref, "extra": extra,
+                               "femur_m": insertion_at(shift), "targets": result,
+                               "seconds": round(time.perf_counter() - start, 1)})  # fmt: skip
+            print(line, flush=True)
+            if args.out:
+                with open(args.out, "a", encoding="utf-8") as handle:
+                    handle.write(line + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
