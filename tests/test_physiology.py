@@ -131,3 +131,24 @@ def test_strain_rates_outside_the_fitted_range_are_counted_among_all_and_taut_fi
     rows = report_rows(CheckReport("x", (), (40.0,), {"ACL 5%": amplitudes.tolist()},
                                    {"ACL 5%": fractions}))  # fmt: skip
     assert [r[1] for r in rows if r[0] == "alpha"][-1].startswith("of the taut fibre samples")
+
+
+def test_an_unrestrained_torn_knee_keeps_the_intact_figure(monkeypatch):
+    """When the PCL-torn (or ACL-torn) knee finds no equilibrium, P4b (P4a) is missed with
+    the intact knee's translation still reported."""
+    from kneesim.errors import SolverFailure
+    from kneesim.study import check
+
+    def laxity(knee, deficiencies, flexion_deg, force_n):
+        if deficiencies:
+            raise SolverFailure("laxity test: no tibial equilibrium at 90.00 deg flexion")
+        return -4.5 if force_n < 0 else 4.0
+
+    monkeypatch.setattr(check, "_laxity_mm", laxity)
+    (p4b,) = check.check_posterior_drawer(knee=None)
+    (p4a,) = check.check_lachman(knee=None)
+    for result, intact in ((p4b, 4.5), (p4a, 4.0)):
+        assert not result.passed
+        assert result.figures["intact_mm"] == intact
+        assert f"intact {intact:.1f} mm" in result.value
+        assert "no tibial equilibrium" in result.value

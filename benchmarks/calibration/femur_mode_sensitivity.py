@@ -127,6 +127,15 @@ def preset_combined() -> list[tuple[str, dict]]:
     ]  # fmt: skip
 
 
+def parse_value(text: str):
+    """A ``--set`` value: a number if it reads as one (YAML 1.1 reads ``4e8`` as a string),
+    else YAML."""
+    try:
+        return float(text)
+    except ValueError:
+        return yaml.safe_load(text)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--preset", choices=["ranges", "combined"], default=None)
@@ -140,7 +149,7 @@ def main(argv: list[str] | None = None) -> int:
         overrides = {}
         for item in args.set:
             key, _, value = item.partition("=")
-            overrides[key] = yaml.safe_load(value)
+            overrides[key] = parse_value(value)
         variants.append((args.label, overrides))
     for label, overrides in variants:
         start = time.perf_counter()

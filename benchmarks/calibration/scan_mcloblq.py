@@ -23,6 +23,7 @@ import sys
 import time
 
 import numpy as np
+import yaml
 
 from kneesim.errors import KneesimUserError
 from kneesim.model.knee import build_knee_model
@@ -63,6 +64,15 @@ def _floats(text: str) -> list[float]:
     return [float(v) for v in text.split(",") if v.strip()]
 
 
+def parse_value(text: str):
+    """A ``--set`` value: a number if it reads as one (YAML 1.1 reads ``4e8`` as a string),
+    else YAML."""
+    try:
+        return float(text)
+    except ValueError:
+        return yaml.safe_load(text)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--shift-mm", type=_floats, required=True,
@@ -73,12 +83,10 @@ def main(argv: list[str] | None = None) -> int:
                         help="extra override for every variant (value as YAML)")  # fmt: skip
     parser.add_argument("--out", default=None, help="JSON-lines file to append to")
     args = parser.parse_args(argv)
-    import yaml
-
     extra = {}
     for item in args.set:
         key, _, value = item.partition("=")
-        extra[key] = yaml.safe_load(value)
+        extra[key] = parse_value(value)
     for shift in args.shift_mm:
         for eps_ref in args.reference_strain:
             overrides = {"ligaments.fibres.MCLoblq.femur_m": insertion_at(shift),

@@ -1,0 +1,91 @@
+"""What the calibration of the default knee rests on (docs/calibration.md, "The trade-offs").
+
+* In the posterior drawer at 90 deg the MCLoblq fibre is the only restraint left once the
+  PCL is torn: without it the tibia finds no equilibrium (why P4b and P2's force cap
+  conflict).
+* The scan of MCLoblq's femoral insertion runs on the documented line, from the shipped
+  lenhart2015 insertion to the LaPrade et al. 2007 origin of the posterior oblique ligament.
+* The nervous-leg femur mode is set by the tibio-femoral contact: its frequency grows about
+  as the cube root of the contact stiffness (area law F = k A on a curved profile, A ~
+  delta^(3/2), so dF/d(delta) ~ k^(2/3) F^(1/3)), which is why the thesis's 32-37 Hz lie
+  below what cartilage in the published range allows.
+"""
+
+import importlib.util
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from kneesim.errors import SolverFailure
+from kneesim.exercises.laxity import (
+    KT1000_FORCE_N,
+    POSTERIOR_DRAWER_FLEXION_DEG,
+    LaxityBlock,
+    run_laxity,
+)
+from kneesim.exercises.nervous_leg import nervous_leg_modes
+from kneesim.exercises.seated import solve_seated_equilibrium
+from kneesim.model.knee import build_knee_model, resolve_strengths
+from kneesim.parameters import load_parameter_set
+from kneesim.study.check import FLEXION_LOAD_N
+
+ROOT = Path(__file__).resolve().parents[1]
+#: Contact stiffness range of the calibration [N/m^2] (docs/calibration.md).
+CONTACT_LOW_N_PER_M2, CONTACT_HIGH_N_PER_M2 = 0.6e8, 4.0e8
+#: Band of the femur mode's log-log slope against contact stiffness [-] about the area
+#: law's 1/3 (the ligaments in parallel pull it below, the preload's change either way).
+CUBE_ROOT_SLOPE_BAND = (0.25, 0.40)
+
+
+def _scan_module():
+    path = ROOT / "benchmarks" / "calibration" / "scan_mcloblq.py"
+    spec = importlib.util.spec_from_file_location("scan_mcloblq", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def _drawer(knee, deficiencies):
+    block = LaxityBlock(flexion_deg=POSTERIOR_DRAWER_FLEXION_DEG, force_n=-KT1000_FORCE_N,
+                        compressive_load_n=FLEXION_LOAD_N)  # fmt: skip
+    return run_laxity(knee, resolve_strengths(deficiencies), block)
+
+
+def test_pcl_torn_drawer_is_held_by_mcloblq_alone(knee):
+    held = _drawer(knee, {"PCL": 0.0})
+    assert -held.final_translation_m > 0.0  # posterior, and restrained
+    with pytest.raises(SolverFailure, match="no tibial equilibrium"):
+        _drawer(knee, {"PCL": 0.0, "MCLoblq": 0.0})
+
+
+def test_scan_line_runs_from_the_shipped_insertion_to_the_laprade_origin():
+    scan = _scan_module()
+    params, _, _ = load_parameter_set()
+    shipped = params.ligaments.fibres["MCLoblq"].femur_m
+    np.testing.assert_allclose(scan.insertion_at(0.0), shipped, atol=1e-9)
+    length_mm = float(np.hypot(*(scan.LAPRADE_FEMUR_M - scan.LENHART_FEMUR_M))) * 1e3
+    assert length_mm == pytest.approx(22.15, abs=0.05)
+    np.testing.assert_allclose(scan.insertion_at(length_mm), scan.LAPRADE_FEMUR_M, atol=1e-6)
+    # proximal (+y) and slightly posterior (-x)
+    step = np.subtract(scan.insertion_at(4.0), shipped)
+    assert step[1] > 0.0 > step[0]
+
+
+def _femur_mode_hz(contact_n_per_m2: float) -> float:
+    params, profiles, _ = load_parameter_set(
+        overrides={"contact.tibiofemoral.stiffness_n_per_m2": contact_n_per_m2})
+    knee = build_knee_model(params, profiles)
+    strengths = resolve_strengths({"ACL": 0.05})
+    eq = solve_seated_equilibrium(knee, strengths)
+    modes = nervous_leg_modes(knee, strengths, False, eq).oscillatory_modes
+    femur = [m for m in modes if max(m.shape, key=m.shape.get).startswith("femur")]
+    return femur[0].natural_frequency_hz
+
+
+def test_femur_mode_grows_as_the_cube_root_of_contact_stiffness():
+    low, high = _femur_mode_hz(CONTACT_LOW_N_PER_M2), _femur_mode_hz(CONTACT_HIGH_N_PER_M2)
+    slope = np.log(high / low) / np.log(CONTACT_HIGH_N_PER_M2 / CONTACT_LOW_N_PER_M2)
+    assert CUBE_ROOT_SLOPE_BAND[0] <= slope <= CUBE_ROOT_SLOPE_BAND[1]
+    # C3's 32 +- 2 Hz lies below the whole range: the softest cartilage is above 34 Hz
+    assert low > 34.0
