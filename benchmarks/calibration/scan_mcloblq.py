@@ -10,6 +10,7 @@ Optional extra overrides (dotted parameter keys) apply to every variant, e.g. th
 posterior capsule's reference strains or the contact stiffness (secondary restraints).
 
 One JSON line per variant on stdout (and appended to ``--out``); about 1 min per variant.
+``--side-to-side`` adds the posterior drawer measured from the intact knee's unloaded pose.
 
     .venv/bin/python benchmarks/calibration/scan_mcloblq.py --shift-mm 0,4,8,12,16,20,22.1 \
         --reference-strain -0.0002 --out results/scan_mcloblq.jsonl
@@ -25,10 +26,18 @@ import time
 import numpy as np
 import yaml
 
-from kneesim.errors import KneesimUserError
-from kneesim.model.knee import build_knee_model
+from kneesim.errors import KneesimUserError, SolverFailure
+from kneesim.exercises.laxity import (
+    KT1000_FORCE_N,
+    POSTERIOR_DRAWER_FLEXION_DEG,
+    LaxityBlock,
+    run_laxity,
+)
+from kneesim.exercises.loaded_tibia import flexion_axis_m
+from kneesim.geometry.frames import rotation
+from kneesim.model.knee import build_knee_model, resolve_strengths
 from kneesim.parameters import load_parameter_set
-from kneesim.study.check import check_physiology
+from kneesim.study.check import FLEXION_LOAD_N, check_physiology
 
 #: MCLoblq femoral insertion of the lenhart2015 mapping (MCLp strands' mean, projected),
 #: Table 5 frame [m] (kneesim/parameters/data/lenhart2015_knee.yaml).
@@ -48,11 +57,35 @@ def insertion_at(shift_mm: float) -> list[float]:
     return (LENHART_FEMUR_M + unit * shift_mm / MM_PER_M).round(6).tolist()
 
 
-def grade(overrides: dict) -> dict:
-    """Every static target's figures for one variant."""
+def side_to_side_mm(knee) -> dict:
+    """Posterior drawer at 90 deg, 134 N, measured from the *intact* knee's unloaded pose
+    (the PCL-torn knee's sag at rest included, as stress radiographs compare the two
+    sides), along the tibial anterior axis at the femoral flexion axis [mm]."""
+    axis = np.asarray(flexion_axis_m(knee))
+    block = LaxityBlock(flexion_deg=POSTERIOR_DRAWER_FLEXION_DEG, force_n=-KT1000_FORCE_N,
+                        compressive_load_n=FLEXION_LOAD_N)  # fmt: skip
+    axis_x = {}
+    for label, deficiencies in (("intact", {}), ("pcl_torn", {"PCL": 0.0})):
+        r = run_laxity(knee, resolve_strengths(deficiencies), block)
+        # the flexion axis in the tibial frame: it moves anteriorly as the tibia goes back
+        axis_x[label] = [float((rotation(pose[2]).T @ (axis - pose[:2]))[0])
+                         for pose in r.tibia_pose]  # fmt: skip
+    intact, torn = axis_x["intact"], axis_x["pcl_torn"]
+    return {"sag_at_rest_mm": (torn[0] - intact[0]) * MM_PER_M,
+            "side_to_side_at_134n_mm": (torn[-1] - intact[-1]) * MM_PER_M}  # fmt: skip
+
+
+def grade(overrides: dict, side_to_side: bool = False) -> dict:
+    """Every static target's figures for one variant (and, if asked, the drawer's
+    side-to-side difference)."""
     params, profiles, _ = load_parameter_set(overrides=overrides, source="scan")
     knee = build_knee_model(params, profiles)
     out = {}
+    if side_to_side:
+        try:
+            out["P4b side-to-side"] = side_to_side_mm(knee)
+        except SolverFailure as exc:
+            out["P4b side-to-side"] = {"error": str(exc)[:200]}
     for t in check_physiology(knee):
         out[t.target_id] = {"passed": bool(t.passed), "value": t.value,
                             "figures": {k: v for k, v in t.figures.items()
@@ -81,6 +114,8 @@ def main(argv: list[str] | None = None) -> int:
                         help="comma list of MCLoblq reference strains [-]")  # fmt: skip
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="extra override for every variant (value as YAML)")  # fmt: skip
+    parser.add_argument("--side-to-side", action="store_true",
+                        help="also the drawer from the intact knee's unloaded pose")  # fmt: skip
     parser.add_argument("--out", default=None, help="JSON-lines file to append to")
     args = parser.parse_args(argv)
     extra = {}
@@ -93,7 +128,7 @@ def main(argv: list[str] | None = None) -> int:
                          "ligaments.fibres.MCLoblq.reference_strain": eps_ref, **extra}
             start = time.perf_counter()
             try:
-                result = grade(overrides)
+                result = grade(overrides, args.side_to_side)
             except KneesimUserError as exc:
                 result = {"error": str(exc)}
             line = json.dumps({"shift_mm": shift, "reference_strain": eps_ref, "extra": extra,
