@@ -27,8 +27,11 @@ demo: $(STAMP)
 	$(BIN)/kneesim run scenarios/knee_extension.yaml -o results/knee_extension.h5 --force
 	$(BIN)/kneesim plot results/knee_extension.h5 -o results/knee_extension.png
 
+# The suite runs on TEST_WORKERS processes (pytest-xdist), a test file per process at a
+# time so that a module's fixtures are built once; TEST_WORKERS=0 runs it in one process.
+TEST_WORKERS ?= 2
 test: $(TEST_STAMP)
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest -n $(TEST_WORKERS) --dist loadfile
 
 lint: $(TEST_STAMP)
 	$(BIN)/ruff check kneesim tests benchmarks
