@@ -84,11 +84,12 @@ def _rhs_loop(data, scratch, y, out, n):
 
 
 @numba.njit
-def _contact_loop(data, pose_a, pose_b, regions, n):
+def _contact_loop(data, pose_a, pose_b, scratch, n):
     total = 0
     for _ in range(n):
         total += curve_overlap(data.contact_curves_a[0], pose_a, data.contact_curves_b[0], pose_b,
-                               regions)  # fmt: skip
+                               scratch.regions, scratch.intersections,
+                               scratch.candidates)  # fmt: skip
     return total
 
 
@@ -155,9 +156,9 @@ def main() -> None:
     figures["rhs_from_python_us"] = timed(
         lambda: [rhs_into(model.data, scratch, 0.0, y, out) for _ in range(2000)]) / 2000 * 1e6
     pose_a, pose_b = scratch.pose[0].copy(), scratch.pose[1].copy()
-    _contact_loop(model.data, pose_a, pose_b, scratch.regions, 10)
+    _contact_loop(model.data, pose_a, pose_b, scratch, 10)
     figures["contact_overlap_us"] = timed(
-        lambda: _contact_loop(model.data, pose_a, pose_b, scratch.regions, RHS_CALLS)
+        lambda: _contact_loop(model.data, pose_a, pose_b, scratch, RHS_CALLS)
     ) / RHS_CALLS * 1e6
 
     for visco, label in ((True, "viscoelastic"), (False, "elastic")):

@@ -37,6 +37,8 @@ from kneesim.forces.contact import (
     evaluate_chunked,
     overlap,
     overlap_regions,
+    overlap_regions_into,
+    overlap_work,
     prepare_contact_curve,
 )
 from kneesim.geometry.curves import BoneCurve
@@ -390,6 +392,22 @@ def test_kernel_fills_rows_and_returns_their_count():
     assert np.all(np.isfinite(out[0])) and np.all(np.isnan(out[1:]))
     region = overlap(PREPARED["femur"], pose_a, PREPARED["tibia"], pose_b)[0]
     assert out[0, FIELD_AREA] == region.area_m2
+
+
+def test_reused_work_arrays_give_the_allocating_kernel_results():
+    """The right-hand side passes the same work arrays to every call: left over from a call
+    at another pose (here filled with garbage), they change nothing."""
+    buffer, candidates = overlap_work(PREPARED["tibia"].arrays[7].shape[0])
+    for theta, depth in ((0.0, 5e-5), (0.2, 1e-4), (-0.1, 3e-4)):
+        pose_a, pose_b = _placed_pair("femur", "tibia", theta, 1e-3, depth, 0.3, np.zeros(2))
+        fresh, reused = (np.zeros((MAX_REGIONS, REGION_FIELDS)) for _ in range(2))
+        buffer[:] = np.nan
+        candidates[:] = -1
+        n = overlap_regions(*PREPARED["femur"].arrays, pose_a, *PREPARED["tibia"].arrays,
+                            pose_b, fresh)  # fmt: skip
+        m = overlap_regions_into(*PREPARED["femur"].arrays, pose_a, *PREPARED["tibia"].arrays,
+                                 pose_b, reused, buffer, candidates)  # fmt: skip
+        assert n == m >= 1 and np.array_equal(fresh[:n], reused[:m])
 
 
 def test_kernel_is_callable_from_compiled_code():

@@ -843,7 +843,7 @@ def _near_segment_of_b(
 
 
 @numba.njit(**_JIT)
-def _overlap_core(
+def overlap_regions_into(
     a_side,
     a_vertex_u,
     a_vertex_xy,
@@ -872,8 +872,10 @@ def _overlap_core(
     buffer,
     candidates,
 ):
-    """Body of :func:`overlap_regions` with caller-provided work arrays ``buffer``
-    ``(MAX_INTERSECTIONS, INTERSECTION_FIELDS)`` and ``candidates`` (int64, one per B chunk)."""
+    """:func:`overlap_regions` with caller-provided work arrays, so that nothing is allocated
+    per call (the right-hand side passes its scratch): ``buffer``
+    ``(MAX_INTERSECTIONS, INTERSECTION_FIELDS)`` and ``candidates`` (int64, at least one per
+    chunk of B, :func:`overlap_work`)."""
     # A's frame in B's frame: p_B = R(theta_A - theta_B) p_A + t, t = R(-theta_B) (R0_A - R0_B).
     cb = np.cos(pose_b[2])
     sb = np.sin(pose_b[2])
@@ -1027,6 +1029,14 @@ def _overlap_core(
 
 
 @numba.njit(cache=True)
+def overlap_work(n_chunks):
+    """Work arrays of :func:`overlap_regions_into` for curves B of up to ``n_chunks`` chunks:
+    the intersection buffer and the candidate chunk list."""
+    return (np.empty((MAX_INTERSECTIONS, INTERSECTION_FIELDS)),
+            np.empty(max(n_chunks, 1), dtype=np.int64))  # fmt: skip
+
+
+@numba.njit(cache=True)
 def overlap_regions(
     a_side,
     a_vertex_u,
@@ -1076,9 +1086,8 @@ def overlap_regions(
     int
         Number of rows of ``out`` filled (0 when the outlines do not overlap).
     """
-    buffer = np.empty((MAX_INTERSECTIONS, INTERSECTION_FIELDS))
-    candidates = np.empty(b_chunk_radius.shape[0], dtype=np.int64)
-    return _overlap_core(
+    buffer, candidates = overlap_work(b_chunk_radius.shape[0])
+    return overlap_regions_into(
         a_side,
         a_vertex_u,
         a_vertex_xy,

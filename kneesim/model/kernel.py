@@ -43,7 +43,8 @@ from kneesim.forces.contact import (
     FIELD_NORMAL_Y,
     MAX_REGIONS,
     REGION_FIELDS,
-    overlap_regions,
+    overlap_regions_into,
+    overlap_work,
 )  # fmt: skip
 from kneesim.forces.ligament import elastic_fibre_force
 from kneesim.forces.quadriceps import table_force, wrapped_direction
@@ -126,15 +127,22 @@ class Scratch(NamedTuple):
     qdd: np.ndarray  # (nq,)
     quad: np.ndarray  # (QUAD_FIELDS,)
     contact_wrench: np.ndarray  # (nb, 3): the contact part of ``wrench``
+    # work arrays of the overlap search (forces.contact.overlap_regions_into), so that the
+    # right-hand side allocates nothing
+    intersections: np.ndarray  # (MAX_INTERSECTIONS, INTERSECTION_FIELDS)
+    candidates: np.ndarray  # (most chunks of a curve B,) int64
 
 
 def make_scratch(data: KernelData, nq: int) -> Scratch:
     nb, nl, nc = len(data.body_kind), len(data.fibre_strength), len(data.contact_law)
+    # element 7 of ContactCurve.arrays: the chunk radii, one per chunk
+    most_chunks = max((len(curve[7]) for curve in data.contact_curves_b), default=1)
+    intersections, candidates = overlap_work(most_chunks)
     return Scratch(
         np.zeros((nb, 3)), np.zeros((nb, 3)), np.zeros((nb, 3)),
         np.zeros((nl, FIBRE_FIELDS)), np.zeros((nc, CONTACT_FIELDS)),
         np.zeros((MAX_REGIONS, REGION_FIELDS)), np.zeros((nb, 2)), np.zeros(nq),
-        np.zeros(QUAD_FIELDS), np.zeros((nb, 3)),
+        np.zeros(QUAD_FIELDS), np.zeros((nb, 3)), intersections, candidates,
     )  # fmt: skip
 
 
@@ -273,17 +281,19 @@ def velocity_at(pose, velocity, b, x, y):
 
 
 @numba.njit(cache=True, inline="always")
-def curve_overlap(ca, pose_a, cb, pose_b, out):
-    """:func:`~kneesim.forces.contact.overlap_regions` with each curve's arrays as a tuple."""
-    return overlap_regions(
+def curve_overlap(ca, pose_a, cb, pose_b, out, intersections, candidates):
+    """:func:`~kneesim.forces.contact.overlap_regions_into` with each curve's arrays as a
+    tuple and the scratch's work arrays."""
+    return overlap_regions_into(
         ca[0], ca[1], ca[2], ca[3], ca[4], ca[5], ca[6], ca[7], ca[8], ca[9], ca[10], pose_a,
         cb[0], cb[1], cb[2], cb[3], cb[4], cb[5], cb[6], cb[7], cb[8], cb[9], cb[10], pose_b,
-        out,
+        out, intersections, candidates,
     )  # fmt: skip
 
 
 @numba.njit(cache=True, inline="always")
-def add_contact_forces(data, pose, velocity, wrench, contact_out, regions):
+def add_contact_forces(data, pose, velocity, wrench, contact_out, regions, intersections,
+                       candidates):  # fmt: skip
     """Deformable contact per overlap region (section 4.8), optionally damped.
 
     Elastic: ``F = k A`` along the region's normal at its centroid (the thesis's law).
@@ -301,7 +311,7 @@ def add_contact_forces(data, pose, velocity, wrench, contact_out, regions):
         a, b = data.contact_body[c, 0], data.contact_body[c, 1]
         k, beta = data.contact_law[c, 0], data.contact_law[c, 1]
         n = curve_overlap(data.contact_curves_a[c], pose[a], data.contact_curves_b[c], pose[b],
-                          regions)  # fmt: skip
+                          regions, intersections, candidates)  # fmt: skip
         out = contact_out[c]
         out[:] = 0.0
         weight = 0.0
@@ -413,7 +423,7 @@ def _evaluate(data, scratch, t, y, contact_wrench, compute_contact):
     if compute_contact:
         contact_wrench[:] = 0.0
         add_contact_forces(data, pose, velocity, contact_wrench, scratch.contact,
-                           scratch.regions)  # fmt: skip
+                           scratch.regions, scratch.intersections, scratch.candidates)  # fmt: skip
     for b in range(len(data.body_kind)):
         for k in range(3):
             wrench[b, k] += contact_wrench[b, k]
