@@ -1,4 +1,10 @@
-"""Compiled Dormand-Prince loop over the knee right-hand side, sampled at given times."""
+"""Compiled integrator loops over the knee right-hand side, sampled at given times.
+
+Dormand-Prince 5(4) (explicit), Shampine's Rosenbrock 2(3) (a Jacobian every step) and the
+Rosenbrock-W method ROS34PW2 (a Jacobian kept over many steps). Each returns ``(samples,
+n_filled, t_reached, y_reached, status, n_rhs, n_accepted, n_rejected, h_next,
+n_jacobians)``.
+"""
 
 from __future__ import annotations
 
@@ -15,6 +21,7 @@ from kneesim.model.kernel import (
     rhs_into_same_poses,
 )
 from kneesim.solvers import dopri5 as dp
+from kneesim.solvers import ros34pw2 as rw
 from kneesim.solvers import rosenbrock23 as rb
 
 INITIAL_STEP_FRACTION = 1e-3  # first trial step as a fraction of the sampling interval
@@ -48,10 +55,11 @@ def integrate_samples(data, scratch, t0, y0, t_eval, rtol, atol, h_max, max_step
     """Integrate from ``t0`` and return the states at ``t_eval`` (increasing, >= t0).
 
     Returns ``(samples, n_filled, t_reached, y_reached, status, n_rhs, n_accepted, n_rejected,
-    h_next)``. On failure ``samples[:n_filled]`` holds what was reached, ``t_reached`` and
-    ``y_reached`` the last finite state. A non-finite derivative at a reached state stops
-    at once (``STATUS_RHS_NOT_FINITE``); a non-finite trial state is a rejected step, and
-    ``STATUS_NOT_FINITE`` once the step has shrunk to the resolution of ``t``.
+    h_next, n_jacobians)`` (no Jacobians here: 0). On failure ``samples[:n_filled]`` holds
+    what was reached, ``t_reached`` and ``y_reached`` the last finite state. A non-finite
+    derivative at a reached state stops at once (``STATUS_RHS_NOT_FINITE``); a non-finite
+    trial state is a rejected step, and ``STATUS_NOT_FINITE`` once the step has shrunk to
+    the resolution of ``t``.
     """
     n = len(y0)
     samples = np.full((len(t_eval), n), np.nan)
@@ -120,7 +128,7 @@ def integrate_samples(data, scratch, t0, y0, t_eval, rtol, atol, h_max, max_step
         y[:] = y1
         k1[:] = k7
         h *= dp.step_factor(e)
-    return samples, filled, t, y, status, n_rhs, n_acc, n_rej, h
+    return samples, filled, t, y, status, n_rhs, n_acc, n_rej, h, 0
 
 
 @numba.njit(cache=True)
@@ -164,7 +172,7 @@ def integrate_samples_stiff(data, scratch, t0, y0, t_eval, rtol, atol, h_max, ma
     y, t, t_end, filled, h = _start(samples, t0, y0, t_eval, h_max, first_step)
     rhs_into(data, scratch, t, y, f0)
     contact0 = scratch.contact_wrench.copy()  # contact wrench of f0
-    n_rhs, n_acc, n_rej = 1, 0, 0
+    n_rhs, n_acc, n_rej, n_jac = 1, 0, 0, 0
     status = dp.STATUS_SUCCESS
     if not dp.all_finite(f0):
         status = dp.STATUS_RHS_NOT_FINITE
@@ -180,6 +188,7 @@ def integrate_samples_stiff(data, scratch, t0, y0, t_eval, rtol, atol, h_max, ma
         if need_jacobian:
             _jacobian(data, scratch, t, y, f0, contact0, jac, dfdt, work, fwork)
             n_rhs += n + 1
+            n_jac += 1
             need_jacobian = False
         for i in range(n):
             for j in range(n):
@@ -228,7 +237,98 @@ def integrate_samples_stiff(data, scratch, t0, y0, t_eval, rtol, atol, h_max, ma
         need_jacobian = True
         fac = dp.FAC_MAX if e == 0.0 else min(dp.FAC_MAX, dp.SAFETY * e ** (-rb.ERROR_EXPONENT))
         h *= max(dp.FAC_MIN, fac)
-    return samples, filled, t, y, status, n_rhs, n_acc, n_rej, h
+    return samples, filled, t, y, status, n_rhs, n_acc, n_rej, h, n_jac
+
+
+@numba.njit(cache=True)
+def integrate_samples_w(data, scratch, t0, y0, t_eval, rtol, atol, h_max, max_steps,
+                        first_step=0.0):
+    """Rosenbrock-W (ROS34PW2) twin of :func:`integrate_samples` (same inputs, outputs and
+    statuses), with the forward-difference Jacobian of :func:`_jacobian` kept over steps.
+
+    The Jacobian (and ``df/dt``) is evaluated at the start, after a rejected step if it was
+    not evaluated at the current state, and after ``rw.MAX_JACOBIAN_AGE`` accepted steps.
+    A step is accepted only if its error is within tolerance and ``f(t + h, y1)`` (the next
+    step's first stage and the end slope of the dense output) is finite.
+    """
+    n = len(y0)
+    samples = np.full((len(t_eval), n), np.nan)
+    f0, f1, fs = np.empty(n), np.empty(n), np.empty(n)
+    u = np.empty((rw.STAGES, n))
+    y1, err, work, fwork, dfdt = np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    jac, w = np.empty((n, n)), np.empty((n, n))
+    pivots = np.empty(n, dtype=np.int64)
+    y, t, t_end, filled, h = _start(samples, t0, y0, t_eval, h_max, first_step)
+    rhs_into(data, scratch, t, y, f0)
+    contact0 = scratch.contact_wrench.copy()  # contact wrench of f0
+    n_rhs, n_acc, n_rej, n_jac = 1, 0, 0, 0
+    status = dp.STATUS_SUCCESS
+    if not dp.all_finite(f0):
+        status = dp.STATUS_RHS_NOT_FINITE
+    need_jacobian = True
+    jacobian_age = 0  # accepted steps since the Jacobian was evaluated
+    last_not_finite = False
+    while filled < len(t_eval) and status == dp.STATUS_SUCCESS:
+        status = dp.step_guard(n_acc + n_rej, max_steps, h, t, MIN_RELATIVE_STEP)
+        if status == dp.STATUS_STEP_TOO_SMALL and last_not_finite:
+            status = dp.STATUS_NOT_FINITE
+        if status != dp.STATUS_SUCCESS:
+            break
+        h = min(h, h_max, t_end - t)
+        if need_jacobian:
+            _jacobian(data, scratch, t, y, f0, contact0, jac, dfdt, work, fwork)
+            n_rhs += n + 1
+            n_jac += 1
+            need_jacobian = False
+            jacobian_age = 0
+        rw.iteration_matrix(jac, h, w)
+        if not rb.lu_factor(w, pivots):  # singular W: a smaller step makes it near I/(h g)
+            n_rej += 1
+            h *= dp.FAC_MIN
+            continue
+        finite = True
+        for stage in range(rw.STAGES):
+            if stage == 0:
+                fs[:] = f0
+            else:
+                rw.stage_state(y, u, stage, work)
+                rhs_into(data, scratch, t + rw.STAGE_TIME[stage] * h, work, fs)
+                n_rhs += 1
+            rw.stage_right_side(fs, u, stage, h, dfdt, u[stage])
+            rb.lu_solve(w, pivots, u[stage])
+            if not dp.all_finite(u[stage]):
+                finite = False
+                break
+        e = np.inf
+        if finite:
+            rw.solution_and_error(y, u, y1, err)
+            e = dp.error_norm(err, y, y1, rtol, atol)
+            finite = np.isfinite(e)
+        if finite and e <= 1.0:
+            rhs_into(data, scratch, t + h, y1, f1)
+            n_rhs += 1
+            finite = dp.all_finite(f1)
+        last_not_finite = not finite
+        if not finite or e > 1.0:
+            n_rej += 1
+            if jacobian_age > 0:  # an older Jacobian may be the cause: refresh it here
+                need_jacobian = True
+            h *= max(dp.FAC_MIN, dp.SAFETY * e ** (-rw.ERROR_EXPONENT)) if finite else dp.FAC_MIN
+            continue
+        n_acc += 1
+        jacobian_age += 1
+        if jacobian_age >= rw.MAX_JACOBIAN_AGE:
+            need_jacobian = True
+        t_new = t + h
+        while filled < len(t_eval) and t_eval[filled] <= t_new:
+            rw.hermite_value(y, f0, y1, f1, h, (t_eval[filled] - t) / h, samples[filled])
+            filled += 1
+        t = t_new
+        y[:] = y1
+        f0[:] = f1
+        contact0[:] = scratch.contact_wrench  # the last evaluation was f1 = f(t + h, y1)
+        h *= rw.step_factor(e)
+    return samples, filled, t, y, status, n_rhs, n_acc, n_rej, h, n_jac
 
 
 @dataclass(frozen=True)
@@ -239,10 +339,13 @@ class SolverOptions:
     atol: float = 1e-9
     max_step_s: float = 1e-3
     max_steps: int = 5_000_000
-    method: str = "dopri5"  # "dopri5" (explicit) or "rosenbrock23" (L-stable, for stiff runs)
+    #: "dopri5" (explicit), "rosenbrock23" (L-stable, a Jacobian every step) or "ros34pw2"
+    #: (L-stable Rosenbrock-W, third order, the Jacobian kept over steps)
+    method: str = "dopri5"
 
 
-INTEGRATORS = {"dopri5": integrate_samples, "rosenbrock23": integrate_samples_stiff}
+INTEGRATORS = {"dopri5": integrate_samples, "rosenbrock23": integrate_samples_stiff,
+               "ros34pw2": integrate_samples_w}
 
 
 @dataclass
@@ -258,6 +361,7 @@ class Segment:
     n_accepted: int
     n_rejected: int
     h_next: float  # step size [s] the integrator would have tried next
+    n_jacobians: int = 0  # Jacobian evaluations (each n + 1 right-hand sides, in n_rhs)
 
     @property
     def ok(self) -> bool:
