@@ -74,6 +74,10 @@ for method in ("dopri5", "rosenbrock23"):
     run_nervous_leg(nervous_leg_model(knee, s, True, eq, st), eq, st,
                     SolverOptions(method=method))
 print(time.perf_counter() - t0)
+t1 = time.perf_counter()
+run_nervous_leg(nervous_leg_model(knee, s, True, eq, st), eq, st,
+                SolverOptions(method="ros34pw2"))
+print(time.perf_counter() - t1)
 """
 
 
@@ -92,15 +96,17 @@ def _contact_loop(data, pose_a, pose_b, regions, n):
     return total
 
 
-def first_use_seconds(cached: bool) -> float:
-    """Start-up to a first short run, in a fresh process, with or without a numba cache."""
+def first_use_seconds(cached: bool) -> tuple[float, float]:
+    """Start-up to a first short run, in a fresh process, with or without a numba cache:
+    with dopri5 and rosenbrock23, then the extra time of a first ros34pw2 run."""
     env = dict(os.environ)
     with tempfile.TemporaryDirectory() as cache:
         if not cached:
             env["NUMBA_CACHE_DIR"] = cache
         out = subprocess.run([sys.executable, "-c", COMPILE_SNIPPET], env=env, check=True,
                              capture_output=True, text=True)  # fmt: skip
-    return float(out.stdout.strip().splitlines()[-1])
+    lines = out.stdout.strip().splitlines()
+    return float(lines[-2]), float(lines[-1])
 
 
 def timed(fn, repeats=REPEATS):
@@ -140,8 +146,10 @@ def main() -> None:
     eq = solve_seated_equilibrium(knee, strengths)
     figures: dict[str, float] = {}
 
-    figures["first_use_without_cache_s"] = first_use_seconds(cached=False)
-    figures["first_use_with_cache_s"] = first_use_seconds(cached=True)
+    figures["first_use_without_cache_s"], figures["first_use_ros34pw2_extra_without_cache_s"] = (
+        first_use_seconds(cached=False))
+    figures["first_use_with_cache_s"], figures["first_use_ros34pw2_extra_with_cache_s"] = (
+        first_use_seconds(cached=True))
 
     st = NervousLegSettings(40.0, 0.625 / 40.0**2, steady_rtol=0.0, min_periods=40,
                             max_duration_s=1.0)  # fmt: skip
@@ -162,27 +170,28 @@ def main() -> None:
 
     for visco, label in ((True, "viscoelastic"), (False, "elastic")):
         m = nervous_leg_model(knee, strengths, visco, eq, st)
-        for method in ("rosenbrock23", "dopri5"):
+        for method in ("rosenbrock23", "dopri5", "ros34pw2"):
             rtol, atol = DEFAULT_TOLERANCES[method]
             options = SolverOptions(rtol=rtol, atol=atol, method=method)
             run_nervous_leg(m, eq, st, options)
             figures[f"sim_1s_40Hz_{label}_{method}_s"] = timed(
                 lambda m=m, o=options: run_nervous_leg(m, eq, st, o), repeats=3)
     extension_figures(knee, strengths, figures)
-    for method in ("rosenbrock23", "dopri5"):
+    for method in ("rosenbrock23", "dopri5", "ros34pw2"):
         rtol, atol = DEFAULT_TOLERANCES[method]
         seg = integrate(model.data, scratch, 0.0, y, np.array([1.0]),
                         SolverOptions(rtol=rtol, atol=atol, method=method))  # fmt: skip
         figures[f"steps_1s_40Hz_viscoelastic_{method}"] = seg.n_accepted
 
     figures["sim_1s_40Hz_viscoelastic_fastest_s"] = min(
-        figures[f"sim_1s_40Hz_viscoelastic_{m}_s"] for m in ("rosenbrock23", "dopri5"))
+        figures[f"sim_1s_40Hz_viscoelastic_{m}_s"] for m in ("rosenbrock23", "dopri5", "ros34pw2"))
     rows = side_by_side()
     print_rows(rows)
     for r in rows:
-        figures[f"side_by_side_{r['library']}_{r['method']}_s"] = r["wall_s"]
-        figures[f"side_by_side_{r['library']}_{r['method']}_n_rhs"] = r["n_rhs"]
-        figures[f"side_by_side_{r['library']}_{r['method']}_error"] = r["error"]
+        key = f"side_by_side_{r['library']}_{r['method']}_rtol_{r['rtol']:g}"
+        figures[f"{key}_s"] = r["wall_s"]
+        figures[f"{key}_n_rhs"] = r["n_rhs"]
+        figures[f"{key}_error"] = r["error"]
     figures["scipy_fastest_over_kneesim_fastest"] = min(
         r["ratio_to_kneesim_fastest"] for r in rows if r["library"] == "scipy")
     figures.update(sweep_figures())

@@ -11,8 +11,10 @@ wall time (median of repeats, after a warm-up), the right-hand-side evaluations 
 a wrapper for scipy, so the finite-difference Jacobians of BDF, Radau and LSODA are
 included), the relative amplitude of the last period (half peak-to-peak of the femur's
 vertical motion over the ankle amplitude, as the nervous-leg exercise reports it), its
-error against a DOP853 reference at rtol 1e-10, and the time ratio to kneesim's fastest.
-Timings are reported, never asserted.
+error against a DOP853 reference at rtol 1e-10, and the time ratio to kneesim's fastest at
+the same tolerances. kneesim's integrators whose default tolerances differ are run once more
+at those (rows marked "default"; not used for the ratio). Timings are reported, never
+asserted.
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from kneesim.analysis.steady_state import half_peak_to_peak
+from kneesim.config.scenario import DEFAULT_TOLERANCES
 from kneesim.exercises.nervous_leg import NervousLegSettings, nervous_leg_model, table6_amplitude_m
 from kneesim.exercises.seated import solve_seated_equilibrium
 from kneesim.model.assemble import initial_state
@@ -100,17 +103,19 @@ def side_by_side() -> list[dict]:
     ref_states, _, _ = run_scipy(model, y0, t_last, "DOP853", REFERENCE_RTOL, REFERENCE_ATOL)
     reference = relative_amplitude(model, settings, t_last, ref_states)
     rows = []
-    candidates = [("kneesim", m, run_kneesim, KNEESIM_REPEATS) for m in INTEGRATORS]
-    candidates += [("scipy", m, run_scipy, SCIPY_REPEATS) for m in SCIPY_METHODS]
-    for library, method, runner, repeats in candidates:
-        runner(model, y0, t_last[:1] * 0.01, method, RTOL, ATOL)  # warm-up (compilation)
+    candidates = [("kneesim", m, run_kneesim, KNEESIM_REPEATS, RTOL, ATOL) for m in INTEGRATORS]
+    candidates += [("scipy", m, run_scipy, SCIPY_REPEATS, RTOL, ATOL) for m in SCIPY_METHODS]
+    candidates += [("kneesim", m, run_kneesim, KNEESIM_REPEATS, *DEFAULT_TOLERANCES[m])
+                   for m in INTEGRATORS if DEFAULT_TOLERANCES[m] != (RTOL, ATOL)]  # fmt: skip
+    for library, method, runner, repeats, rtol, atol in candidates:
+        runner(model, y0, t_last[:1] * 0.01, method, rtol, atol)  # warm-up (compilation)
         wall, (states, n_rhs, message) = timed(
-            lambda r=runner, m=method: r(model, y0, t_last, m, RTOL, ATOL), repeats)
+            lambda r=runner, m=method, rt=rtol, at=atol: r(model, y0, t_last, m, rt, at), repeats)
         rel = relative_amplitude(model, settings, t_last, states)
-        rows.append({"library": library, "method": method, "wall_s": wall, "n_rhs": n_rhs,
-                     "relative_amplitude": rel, "error": abs(rel / reference - 1.0),
-                     "message": message})  # fmt: skip
-    fastest = min(r["wall_s"] for r in rows if r["library"] == "kneesim")
+        rows.append({"library": library, "method": method, "rtol": rtol, "wall_s": wall,
+                     "n_rhs": n_rhs, "relative_amplitude": rel,
+                     "error": abs(rel / reference - 1.0), "message": message})  # fmt: skip
+    fastest = min(r["wall_s"] for r in rows if r["library"] == "kneesim" and r["rtol"] == RTOL)
     for r in rows:
         r["ratio_to_kneesim_fastest"] = r["wall_s"] / fastest
     return rows
@@ -119,14 +124,16 @@ def side_by_side() -> list[dict]:
 def print_rows(rows: list[dict]) -> None:
     print(f"1 s viscoelastic nervous leg at {FREQUENCY_HZ:g} Hz, default knee, "
           f"rtol {RTOL:g}, atol {ATOL:g}; reference DOP853 at rtol {REFERENCE_RTOL:g}")
-    print(f"{'integrator':<22} {'wall [s]':>9} {'RHS evals':>10} {'rel. ampl.':>11} "
+    print(f"{'integrator':<34} {'wall [s]':>9} {'RHS evals':>10} {'rel. ampl.':>11} "
           f"{'rel. error':>10} {'x kneesim':>9}")  # fmt: skip
     for r in rows:
-        print(f"{r['library'] + ' ' + r['method']:<22} {r['wall_s']:9.4f} {r['n_rhs']:10d} "
+        label = f"{r['library']} {r['method']}" + (
+            f" (default rtol {r['rtol']:g})" if r["rtol"] != RTOL else "")
+        print(f"{label:<34} {r['wall_s']:9.4f} {r['n_rhs']:10d} "
               f"{r['relative_amplitude']:11.6f} {r['error']:10.2e} "
               f"{r['ratio_to_kneesim_fastest']:9.1f}")  # fmt: skip
     scipy_best = min((r for r in rows if r["library"] == "scipy"), key=lambda r: r["wall_s"])
-    print(f"scipy's fastest ({scipy_best['method']}) / kneesim's fastest: "
+    print(f"scipy's fastest ({scipy_best['method']}) / kneesim's fastest at rtol {RTOL:g}: "
           f"{scipy_best['ratio_to_kneesim_fastest']:.1f}")
 
 

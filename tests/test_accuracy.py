@@ -51,9 +51,9 @@ def dop853_relative_amplitude(model, eq, settings, periods):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("method", ["auto", "rosenbrock23"])
+@pytest.mark.parametrize("method", ["auto", "rosenbrock23", "ros34pw2"])
 def test_viscoelastic_default_matches_scipy_dop853(knee, method):
-    """Both integrators at their default tolerances (the default method and the stiff one)."""
+    """Each integrator at its default tolerances (the default method and the stiff ones)."""
     strengths = resolve_strengths({"ACL": 0.1})
     eq = solve_seated_equilibrium(knee, strengths)
     periods = 12
@@ -79,7 +79,7 @@ def test_elastic_default_matches_scipy_dop853(knee):
     assert default.relative_amplitude == pytest.approx(reference, rel=AGREEMENT)
 
 
-@pytest.mark.parametrize("method", ["dopri5", "rosenbrock23"])
+@pytest.mark.parametrize("method", ["dopri5", "rosenbrock23", "ros34pw2"])
 def test_tolerance_convergence(knee, method):
     # a decade tighter than the default changes the relative amplitude by far less than
     # the requirement

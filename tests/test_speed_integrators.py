@@ -22,7 +22,7 @@ from kneesim.model.record import record_details
 from kneesim.solvers import dopri5 as dp
 
 FREQUENCY_HZ = 40.0
-TOLERANCES = {"dopri5": (1e-6, 1e-9), "rosenbrock23": (1e-4, 1e-7)}
+TOLERANCES = {"dopri5": (1e-6, 1e-9), "rosenbrock23": (1e-4, 1e-7), "ros34pw2": (1e-4, 1e-7)}
 
 
 @pytest.fixture(scope="module")

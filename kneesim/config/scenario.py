@@ -139,17 +139,22 @@ class SteadyState(_Strict):
 #: stiff knees (the granados2015_table5 set, whose taut ACLpos is a ~3e5 N s/m damper in
 #: viscoelastic runs): second order, so it needs rtol = 1e-4 for the 1e-3 accuracy
 #: requirement (3.6e-4 at 37 Hz, ACL 10 %; 1.5e-3 at rtol = 1e-3). tests/test_accuracy.py
-#: checks both; docs/speed.md has the measurements.
-DEFAULT_TOLERANCES = {"dopri5": (1e-6, 1e-9), "rosenbrock23": (1e-4, 1e-7)}
+#: checks both; docs/speed.md has the measurements. The Rosenbrock-W method ROS34PW2
+#: (third order, L-stable, the Jacobian kept over steps) at rtol = 1e-4: 3.9e-5 from the
+#: reference on the default knee at 40 Hz (3.2e-4 at rtol = 1e-3); tests/test_accuracy.py.
+DEFAULT_TOLERANCES = {"dopri5": (1e-6, 1e-9), "rosenbrock23": (1e-4, 1e-7),
+                      "ros34pw2": (1e-4, 1e-7)}
 
 
 class Solver(_Strict):
-    method: Literal["auto", "dopri5", "rosenbrock23"] = Field(
-        "auto", description="auto: dopri5 (both ligament models); rosenbrock23 for stiff "
-        "knees such as the granados2015_table5 set's viscoelastic runs",
+    method: Literal["auto", "dopri5", "rosenbrock23", "ros34pw2"] = Field(
+        "auto", description="auto: dopri5 (both ligament models); rosenbrock23 or ros34pw2 "
+        "(Rosenbrock-W, the Jacobian kept over steps) for stiff knees such as the "
+        "granados2015_table5 set's viscoelastic runs",
     )
     rtol: float | None = Field(None, gt=0, lt=1e-1, description="relative tolerance [-]; "
-                               "default per method (dopri5 1e-6, rosenbrock23 1e-4)")
+                               "default per method (dopri5 1e-6, rosenbrock23 and ros34pw2 "
+                               "1e-4)")
     atol: float | None = Field(None, gt=0, lt=1e-2, description="absolute tolerance "
                                "[rad, rad/s]; default per method (1e-9, 1e-7)")
     max_step_s: float = Field(1e-3, ge=1e-7, le=1, description="largest step [s]")

@@ -249,7 +249,9 @@ def integrate_samples_w(data, scratch, t0, y0, t_eval, rtol, atol, h_max, max_st
     The Jacobian (and ``df/dt``) is evaluated at the start, after a rejected step if it was
     not evaluated at the current state, and after ``rw.MAX_JACOBIAN_AGE`` accepted steps.
     A step is accepted only if its error is within tolerance and ``f(t + h, y1)`` (the next
-    step's first stage and the end slope of the dense output) is finite.
+    step's first stage and the end slope of the dense output) is finite; the step after a
+    rejection does not grow (as in Hairer and Wanner's codes: the RHS's kinks, where the
+    error does not scale as ``h^3``, would otherwise be rejected again).
     """
     n = len(y0)
     samples = np.full((len(t_eval), n), np.nan)
@@ -268,6 +270,7 @@ def integrate_samples_w(data, scratch, t0, y0, t_eval, rtol, atol, h_max, max_st
     need_jacobian = True
     jacobian_age = 0  # accepted steps since the Jacobian was evaluated
     last_not_finite = False
+    last_rejected = False
     while filled < len(t_eval) and status == dp.STATUS_SUCCESS:
         status = dp.step_guard(n_acc + n_rej, max_steps, h, t, MIN_RELATIVE_STEP)
         if status == dp.STATUS_STEP_TOO_SMALL and last_not_finite:
@@ -311,6 +314,7 @@ def integrate_samples_w(data, scratch, t0, y0, t_eval, rtol, atol, h_max, max_st
         last_not_finite = not finite
         if not finite or e > 1.0:
             n_rej += 1
+            last_rejected = True
             if jacobian_age > 0:  # an older Jacobian may be the cause: refresh it here
                 need_jacobian = True
             h *= max(dp.FAC_MIN, dp.SAFETY * e ** (-rw.ERROR_EXPONENT)) if finite else dp.FAC_MIN
@@ -327,7 +331,8 @@ def integrate_samples_w(data, scratch, t0, y0, t_eval, rtol, atol, h_max, max_st
         y[:] = y1
         f0[:] = f1
         contact0[:] = scratch.contact_wrench  # the last evaluation was f1 = f(t + h, y1)
-        h *= rw.step_factor(e)
+        h *= min(1.0, rw.step_factor(e)) if last_rejected else rw.step_factor(e)
+        last_rejected = False
     return samples, filled, t, y, status, n_rhs, n_acc, n_rej, h, n_jac
 
 

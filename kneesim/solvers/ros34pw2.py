@@ -69,8 +69,11 @@ STAGE_GAMMA = GAMMA_MATRIX.sum(axis=1)
 
 ERROR_EXPONENT = 1.0 / 3.0  # the embedded solution is second order: error O(h^3)
 #: Accepted steps after which the Jacobian is re-evaluated even without a rejection [-].
-#: A kneesim choice: on the default knee's viscoelastic nervous leg the count of
-#: right-hand sides is flat between ~10 and ~50 and rises below (docs/speed.md).
+#: A kneesim choice, measured on 1 s of the viscoelastic nervous leg at 40 Hz, rtol 1e-4
+#: (docs/speed.md): with a refresh only on the second rejection in a row, ages 5 / 20 / 50
+#: took 30,974 / 33,671 / 41,008 right-hand sides on the default knee and 97,553 / 121,594
+#: / 152,833 on the stiff granados2015_table5 knee; one Jacobian for the whole run took
+#: 38,512 and 368,239.
 MAX_JACOBIAN_AGE = 20
 
 
