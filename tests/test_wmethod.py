@@ -7,11 +7,21 @@ reuse, its rejections and its accuracy. Non-finite stops are covered for every i
 by tests/test_speed_integrators.py.
 """
 
+import subprocess
+import sys
+from pathlib import Path
+
+import h5py
 import numpy as np
 import pytest
 from scipy.linalg import expm
 
-from kneesim.exercises.nervous_leg import NervousLegSettings, nervous_leg_model, table6_amplitude_m
+from kneesim.exercises.nervous_leg import (
+    NervousLegSettings,
+    nervous_leg_model,
+    run_nervous_leg,
+    table6_amplitude_m,
+)
 from kneesim.exercises.seated import solve_seated_equilibrium
 from kneesim.model.assemble import initial_state
 from kneesim.model.integrate import SolverOptions, integrate
@@ -188,3 +198,34 @@ def test_agrees_with_a_tight_dopri5_run_despite_rejections(knee_case):
     loose = run(knee_case, 1e-3)
     assert (np.abs(loose.samples - ref.samples).max(axis=0) / scale).max() > (
         np.abs(seg.samples - ref.samples).max(axis=0) / scale).max()
+
+
+CLI_SCENARIO = """\
+exercise: nervous_leg
+ligament_model: viscoelastic
+excitation: {{frequencies_hz: [40]}}
+steady_state: {{max_duration_s: 0.2, min_periods: 4}}
+solver: {{method: {method}}}
+output: {{path: {out}}}
+"""
+
+
+def test_selectable_through_the_command_line(tmp_path, knee):
+    out = tmp_path / "w.h5"
+    scenario = tmp_path / "w.yaml"
+    scenario.write_text(CLI_SCENARIO.format(method="ros34pw2", out=out))
+    proc = subprocess.run([str(Path(sys.executable).parent / "kneesim"), "run", str(scenario)],
+                          capture_output=True, text=True, timeout=600)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    with h5py.File(out) as f:
+        assert f.attrs["status"] == "ok"
+        assert "ros34pw2" in f["scenario"][()].decode()
+        amplitude = f["frequency_response/relative_amplitude"][0]
+    # the same case in-process with dopri5 at its (tighter) default tolerances
+    strengths = resolve_strengths({})
+    eq = solve_seated_equilibrium(knee, strengths)
+    settings = NervousLegSettings(40.0, table6_amplitude_m(40.0), max_duration_s=0.2,
+                                  min_periods=4)  # fmt: skip
+    model = nervous_leg_model(knee, strengths, True, eq, settings)
+    result = run_nervous_leg(model, eq, settings, SolverOptions(rtol=1e-6, atol=1e-9))
+    assert amplitude == pytest.approx(result.relative_amplitude, rel=1e-3)
