@@ -124,12 +124,12 @@ def side_by_side() -> list[dict]:
 def print_rows(rows: list[dict]) -> None:
     print(f"1 s viscoelastic nervous leg at {FREQUENCY_HZ:g} Hz, default knee, "
           f"rtol {RTOL:g}, atol {ATOL:g}; reference DOP853 at rtol {REFERENCE_RTOL:g}")
-    print(f"{'integrator':<34} {'wall [s]':>9} {'RHS evals':>10} {'rel. ampl.':>11} "
+    print(f"{'integrator':<44} {'wall [s]':>9} {'RHS evals':>10} {'rel. ampl.':>11} "
           f"{'rel. error':>10} {'x kneesim':>9}")  # fmt: skip
     for r in rows:
         label = f"{r['library']} {r['method']}" + (
             f" (default rtol {r['rtol']:g})" if r["rtol"] != RTOL else "")
-        print(f"{label:<34} {r['wall_s']:9.4f} {r['n_rhs']:10d} "
+        print(f"{label:<44} {r['wall_s']:9.4f} {r['n_rhs']:10d} "
               f"{r['relative_amplitude']:11.6f} {r['error']:10.2e} "
               f"{r['ratio_to_kneesim_fastest']:9.1f}")  # fmt: skip
     scipy_best = min((r for r in rows if r["library"] == "scipy"), key=lambda r: r["wall_s"])
