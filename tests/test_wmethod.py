@@ -179,6 +179,7 @@ def test_jacobian_is_reused_and_the_counters_add_up(knee_case):
     # one Jacobian at the start, one per rejection after a reused one, one per age limit
     assert 1 <= seg.n_jacobians <= 1 + seg.n_rejected + seg.n_accepted // rw.MAX_JACOBIAN_AGE
     assert seg.n_jacobians >= seg.n_accepted // rw.MAX_JACOBIAN_AGE
+    assert seg.n_jacobians > 1 + seg.n_accepted // rw.MAX_JACOBIAN_AGE  # refreshed on rejection
     assert seg.n_jacobians < seg.n_accepted / 2  # reused over steps
     # f(y0); n + 1 per Jacobian; three stages per attempted step; f(y1) per accepted step
     expected = 1 + (n + 1) * seg.n_jacobians + 3 * (seg.n_accepted + seg.n_rejected)
