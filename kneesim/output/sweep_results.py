@@ -26,6 +26,14 @@ provenance; text datasets ``scenario`` (resolved sweep YAML) and ``parameters``)
 ``/analysis/modes``: ``natural_frequency``, ``damped_frequency`` [Hz], ``damping_ratio``,
     ``oscillatory`` (condition, model, linearisation, mode).
 
+A sweep over parameters (``sweep.parameters``) adds one dimension scale per swept key
+(named by the dotted key, with its units; :mod:`kneesim.output.sweep_parameters`) before
+``condition`` in every grid array and analysis table, a run-table column per key and
+``parameter_point``, and the point's values as the ``parameters`` attribute of each case
+and condition group (``/conditions/<kk>`` then numbers the conditions of every point,
+point-major). ``amplitude`` gains the parameter dimensions only if the amplitudes differ
+between points. Without swept parameters the layout is exactly the one above.
+
 Writes go through :func:`kneesim.output.hdf5.atomic_h5` (copy, update, rename), so a killed
 sweep leaves a valid file holding every case finished before the kill.
 """
@@ -67,6 +75,16 @@ from kneesim.output.layout import (
     write_layout,
 )
 from kneesim.output.results import write_equilibrium, write_header
+from kneesim.output.sweep_parameters import (
+    SweptParameter,
+    grid_shape,
+    point_index,
+    point_label,
+    point_labels,
+    read_parameters,
+    write_parameter_columns,
+    write_parameter_scales,
+)
 
 if TYPE_CHECKING:  # what a condition record holds; the exercises sit above this module
     from kneesim.exercises.seated import SeatedEquilibrium
@@ -206,10 +224,34 @@ class SweepLayout:
     case_ids: tuple[str, ...]
     case_hashes: tuple[str, ...]
     case_grid_index: np.ndarray  # (n_cases, 3): condition, model, frequency
+    #: Swept parameters (none: a plain sweep), each case's parameter point (n_cases,) and
+    #: the ankle amplitudes per point (point, frequency) [m].
+    parameters: tuple[SweptParameter, ...] = ()
+    case_point: np.ndarray | None = None
+    point_amplitudes_m: np.ndarray | None = None
 
     @property
     def shape(self) -> tuple[int, int, int]:
+        """(condition, model, frequency) of one parameter point."""
         return len(self.conditions), len(self.models), len(self.frequencies_hz)
+
+    @property
+    def full_shape(self) -> tuple[int, ...]:
+        """The grid arrays' shape: (*swept keys, condition, model, frequency)."""
+        return (*grid_shape(self.parameters), *self.shape)
+
+    def point_of_case(self, i: int) -> int:
+        return 0 if self.case_point is None else int(self.case_point[i])
+
+    def case_index(self, i: int) -> tuple[int, ...]:
+        """Index of case ``i`` into the grid arrays."""
+        c, m, k = (int(x) for x in self.case_grid_index[i])
+        return (*point_index(self.parameters, self.point_of_case(i)), c, m, k)
+
+    def condition_index(self, flat: int) -> tuple[int, ...]:
+        """Index into (*swept keys, condition) of a condition counted over all points."""
+        n = len(self.conditions)
+        return (*point_index(self.parameters, flat // n), flat % n)
 
 
 def create_sweep_file(path: Path, layout: SweepLayout, header: dict,
@@ -232,6 +274,8 @@ def create_sweep_file(path: Path, layout: SweepLayout, header: dict,
             g = conds.create_group(f"{k:02d}")
             g.attrs.update(label=meta["label"], hash=meta["hash"], status="pending", message="",
                            deficiencies=yaml.safe_dump(meta["deficiencies"]))  # fmt: skip
+            if meta.get("parameters"):
+                g.attrs["parameters"] = meta["parameters"]
         f.create_group("cases")
         for r in reused:
             _write_case(f, layout, r, True, history_path(path, r.hash))
@@ -239,21 +283,29 @@ def create_sweep_file(path: Path, layout: SweepLayout, header: dict,
 
 
 def _write_coordinates(f: h5py.File, layout: SweepLayout) -> None:
+    swept = write_parameter_scales(f, layout.parameters)
     cond = write_scale(f, "condition", string_array(layout.conditions), "1", "ligament condition")
     model = write_scale(f, "model", string_array(layout.models), "1", "ligament model")
     freq = write_scale(f, "frequency", np.asarray(layout.frequencies_hz), "Hz", "excitation")
     fibre = write_scale(f, "fibre", string_array(FIBRE_NAMES), "1",
                         "ligament fibre (Table 4 order)")  # fmt: skip
-    dims = (cond, model, freq)
-    nan = np.full(layout.shape, np.nan)
+    dims = (*swept, cond, model, freq)
+    shape = layout.full_shape
+    nan = np.full(shape, np.nan)
     for _, name, units, description in GRID_VARIABLES:
         write_dims(f, name, nan, units, dims, description)
-    write_flag(f, "steady_state_reached", np.zeros(layout.shape, dtype=bool),
+    write_flag(f, "steady_state_reached", np.zeros(shape, dtype=bool),
                "steady state reached", dims)
-    write_dims(f, "status", np.zeros(layout.shape, dtype=np.int8), "1", dims, "case status",
+    write_dims(f, "status", np.zeros(shape, dtype=np.int8), "1", dims, "case status",
          flag_values=np.array(list(STATUS_CODES.values()), dtype=np.int8),
          flag_meanings=" ".join(STATUS_CODES))  # fmt: skip
-    write_dims(f, "amplitude", np.asarray(layout.amplitudes_m), "m", (freq,), "ankle amplitude")
+    per_point = layout.point_amplitudes_m
+    if per_point is not None and len(per_point) > 1 and not np.all(per_point == per_point[0]):
+        write_dims(f, "amplitude", per_point.reshape((*grid_shape(layout.parameters), -1)),
+                   "m", (*swept, freq), "ankle amplitude")  # fmt: skip
+    else:
+        write_dims(f, "amplitude", np.asarray(layout.amplitudes_m), "m", (freq,),
+                   "ankle amplitude")  # fmt: skip
     write_dims(f, "strength", layout.strengths, "1", (cond, fibre), "fibre strength fraction")
 
 
@@ -269,7 +321,12 @@ def _write_run_table(f: h5py.File, layout: SweepLayout) -> None:
                (case,))  # fmt: skip
     write_dims(runs, "model", string_array(layout.models[i] for i in idx[:, 1]), "1", (case,))
     write_dims(runs, "frequency", np.asarray(layout.frequencies_hz)[idx[:, 2]], "Hz", (case,))
-    write_dims(runs, "amplitude", np.asarray(layout.amplitudes_m)[idx[:, 2]], "m", (case,))
+    amplitudes = np.asarray(layout.amplitudes_m)[idx[:, 2]]
+    if layout.point_amplitudes_m is not None and layout.case_point is not None:
+        amplitudes = layout.point_amplitudes_m[layout.case_point, idx[:, 2]]
+    write_dims(runs, "amplitude", amplitudes, "m", (case,))
+    if layout.parameters:
+        write_parameter_columns(runs, layout.parameters, layout.case_point, case)
     for attr, name, units, description in RUN_COLUMNS:
         if attr in ("status", "message", "worker"):
             data = string_array(["pending" if attr == "status" else ""] * n)
@@ -336,15 +393,16 @@ def _write_case(f: h5py.File, layout: SweepLayout, r: CaseRecord, reused: bool,
                 history: Path) -> None:  # fmt: skip
     i = r.index
     c, m, k = (int(x) for x in layout.case_grid_index[i])
+    at = layout.case_index(i)
     runs = f["runs"]
     for attr, name, _, _ in RUN_COLUMNS:
         runs[name][i] = getattr(r, attr)
     runs["peak_fibre_force"][i] = r.peak_fibre_force_n
     runs["reused"][i] = int(reused)
     for attr, name, _, _ in GRID_VARIABLES:
-        f[name][c, m, k] = getattr(r, attr)
-    f["steady_state_reached"][c, m, k] = int(r.steady_state_reached)
-    f["status"][c, m, k] = STATUS_CODES[r.status]
+        f[name][at] = getattr(r, attr)
+    f["steady_state_reached"][at] = int(r.steady_state_reached)
+    f["status"][at] = STATUS_CODES[r.status]
     case_id = layout.case_ids[i]
     if case_id in f["cases"]:
         del f["cases"][case_id]
@@ -361,6 +419,8 @@ def _write_case(f: h5py.File, layout: SweepLayout, r: CaseRecord, reused: bool,
         "solver_n_accepted": r.n_accepted, "solver_n_rejected": r.n_rejected,
         "solver_wall_time_s": r.wall_time_s, "worker": r.worker, "reused": reused,
     })  # fmt: skip
+    if layout.parameters:
+        g.attrs["parameters"] = point_label(layout.parameters, layout.point_of_case(i))
     write_scale(g, "period", np.arange(len(r.period_amplitudes_m), dtype=np.int64), "1",
                 "period number after the excitation ramp")  # fmt: skip
     write_dims(g, "period_amplitude", r.period_amplitudes_m, "m", ("period",),
@@ -374,19 +434,23 @@ def _write_case(f: h5py.File, layout: SweepLayout, r: CaseRecord, reused: bool,
 def write_analysis(path: Path, layout: SweepLayout, peaks: list[dict],
                    modes: dict[tuple[int, int, str], list], primary: str,
                    method: str) -> None:  # fmt: skip
-    """Resonance peaks and linearised modes (``modes[(cond, model, lin)]`` = Mode list)."""
+    """Resonance peaks and linearised modes (``modes[(cond, model, lin)]`` = Mode list).
+
+    ``cond`` (and a peak's ``condition_index``) counts the conditions of every parameter
+    point, point-major (:meth:`SweepLayout.condition_index`).
+    """
     with atomic_h5(path, mode="a") as f:
         if "analysis" in f:
             del f["analysis"]
-        dims = (f["condition"], f["model"])
+        dims = (*(f[p.key] for p in layout.parameters), f["condition"], f["model"])
         res = f.create_group("analysis/resonance")
         res.attrs["method"] = method
-        _write_peak_table(res, peaks)
-        top = np.full(layout.shape[:2], np.nan), np.full(layout.shape[:2], np.nan)
+        _write_peak_table(res, layout, peaks)
+        top = np.full(layout.full_shape[:-1], np.nan), np.full(layout.full_shape[:-1], np.nan)
         for p in peaks:
-            c, m = p["condition_index"], p["model_index"]
-            if not p["at_edge"] and not p["height"] <= top[1][c, m]:
-                top[0][c, m], top[1][c, m] = p["frequency_hz"], p["height"]
+            at = (*layout.condition_index(p["condition_index"]), p["model_index"])
+            if not p["at_edge"] and not p["height"] <= top[1][at]:
+                top[0][at], top[1][at] = p["frequency_hz"], p["height"]
         write_dims(res, "peak_frequency", top[0], "Hz", dims,
                    "highest interior peak (NaN: none)")  # fmt: skip
         write_dims(res, "peak_height", top[1], "1", dims, "its relative amplitude")
@@ -403,28 +467,29 @@ PEAK_COLUMNS = (
 )  # fmt: skip
 
 
-def _write_peak_table(res: h5py.Group, peaks: list[dict]) -> None:
+def _write_peak_table(res: h5py.Group, layout: SweepLayout, peaks: list[dict]) -> None:
     """Peaks by (condition, model, peak), in order of frequency; NaN past the last peak.
 
     So ``open_result(path)["analysis/resonance"].sel(condition="intact")`` selects a
-    condition's peaks.
+    condition's peaks (swept keys come first, as in the grid arrays).
     """
-    shape = (len(res.parent.parent["condition"]), len(res.parent.parent["model"]))
-    cells: dict[tuple[int, int], list[dict]] = {}
+    shape = layout.full_shape[:-1]
+    cells: dict[tuple[int, ...], list[dict]] = {}
     for p in sorted(peaks, key=lambda p: p["frequency_hz"]):
-        cells.setdefault((p["condition_index"], p["model_index"]), []).append(p)
+        at = (*layout.condition_index(p["condition_index"]), p["model_index"])
+        cells.setdefault(at, []).append(p)
     n_peaks = max((len(v) for v in cells.values()), default=0)
     write_scale(res, "peak", np.arange(n_peaks, dtype=np.int64), "1",
                 "peak number, by frequency")  # fmt: skip
-    dims = ("condition", "model", "peak")
+    dims = (*(p.key for p in layout.parameters), "condition", "model", "peak")
     for key, name, units, text in PEAK_COLUMNS:
         data = np.full((*shape, n_peaks), np.nan)
-        for (c, m), cell in cells.items():
-            data[c, m, :len(cell)] = [p[key] for p in cell]
+        for at, cell in cells.items():
+            data[(*at, slice(0, len(cell)))] = [p[key] for p in cell]
         write_dims(res, name, data, units, dims, text)
     edge = np.zeros((*shape, n_peaks), dtype=bool)
-    for (c, m), cell in cells.items():
-        edge[c, m, :len(cell)] = [bool(p["at_edge"]) for p in cell]
+    for at, cell in cells.items():
+        edge[(*at, slice(0, len(cell)))] = [bool(p["at_edge"]) for p in cell]
     write_flag(res, "peaks_at_edge", edge, "peak at the edge of the frequency grid", dims)
 
 
@@ -435,18 +500,19 @@ def _write_modes(g: h5py.Group, layout: SweepLayout, modes: dict, primary: str, 
     lin = write_scale(g, "linearisation", string_array(LINEARISATIONS), "1",
                  "viscoelastic linearisation (elastic: all equal)")  # fmt: skip
     mode = write_scale(g, "mode", np.arange(MAX_MODES, dtype=np.int64), "1", "by natural frequency")
-    shape = (*layout.shape[:2], len(LINEARISATIONS), MAX_MODES)
+    shape = (*layout.full_shape[:-1], len(LINEARISATIONS), MAX_MODES)
     fields = {"natural_frequency": np.full(shape, np.nan), "damped_frequency":
               np.full(shape, np.nan), "damping_ratio": np.full(shape, np.nan),
               "oscillatory": np.zeros(shape, dtype=np.int8)}  # fmt: skip
     for (c, m, name), mode_list in modes.items():
         lins = LINEARISATIONS if name == "exact" else (name,)
+        at = (*layout.condition_index(c), m)
         for li in (LINEARISATIONS.index(x) for x in lins):
             for j, md in enumerate(mode_list[:MAX_MODES]):
-                fields["natural_frequency"][c, m, li, j] = md.natural_frequency_hz
-                fields["damped_frequency"][c, m, li, j] = md.damped_frequency_hz
-                fields["damping_ratio"][c, m, li, j] = md.damping_ratio
-                fields["oscillatory"][c, m, li, j] = int(md.oscillatory)
+                fields["natural_frequency"][(*at, li, j)] = md.natural_frequency_hz
+                fields["damped_frequency"][(*at, li, j)] = md.damped_frequency_hz
+                fields["damping_ratio"][(*at, li, j)] = md.damping_ratio
+                fields["oscillatory"][(*at, li, j)] = int(md.oscillatory)
     all_dims = (*dims, lin, mode)
     units = {"natural_frequency": "Hz", "damped_frequency": "Hz", "damping_ratio": "1",
              "oscillatory": "1"}  # fmt: skip
@@ -496,6 +562,14 @@ class SweepData:
     modes: dict[str, np.ndarray] = field(default_factory=dict)
     condition_status: tuple[tuple[str, str], ...] = ()
     linearisation: str = ""
+    #: Swept parameters: the grid arrays have one leading axis per key (none: a plain sweep).
+    parameters: tuple[SweptParameter, ...] = ()
+
+    def points(self) -> list[tuple[tuple[int, ...], str]]:
+        """``(index into the leading axes, label)`` of every parameter point; one point
+        ``((), "")`` for a sweep without swept parameters."""
+        return [(point_index(self.parameters, p), label)
+                for p, label in enumerate(point_labels(self.parameters))]  # fmt: skip
 
 
 def _table(g: h5py.Group) -> dict[str, np.ndarray]:
@@ -524,6 +598,7 @@ def read_sweep(path: Path) -> SweepData:
             condition_status=conds,
             linearisation=str(analysis["modes"].attrs["primary_linearisation"])
             if analysis is not None else "",
+            parameters=read_parameters(f),
         )  # fmt: skip
 
 

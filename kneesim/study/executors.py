@@ -5,6 +5,10 @@ records finished so far (possibly none, so a caller can refresh its progress dis
 ``pending`` counts what is still out. Tasks and records are the picklable dataclasses of
 :mod:`kneesim.study.worker`; a task's own failures come back as failed records.
 
+Each executor is given the knee of the sweep, or the knees of a sweep over parameters by
+name (every worker holds all of them; a task names its own, see
+:func:`kneesim.study.worker.knee_for`).
+
 * :class:`InProcessExecutor` (``workers=1``): runs each task on ``wait``; the reference for
   "identical to serial".
 * :class:`ProcessExecutor` (local, ``workers>1``): long-lived worker processes
@@ -52,6 +56,7 @@ from kneesim.errors import KneesimUserError
 from kneesim.model.knee import KneeModel
 from kneesim.study import worker
 from kneesim.study.interrupts import time_limit_message
+from kneesim.study.worker import Knees
 from kneesim.study.worker import SweepTask as Task
 
 #: Loopback address a local Dask cluster binds to (never another interface).
@@ -106,7 +111,7 @@ def failed_record(task: Task, message: str):
 class InProcessExecutor:
     """Runs each task here, one by one, when :meth:`wait` is called."""
 
-    def __init__(self, knee: KneeModel):
+    def __init__(self, knee: Knees):
         configured_time_limit_s()  # a malformed setting is refused before any work
         self.knee = knee
         self.description = "in this process (1 worker)"
@@ -168,7 +173,7 @@ def _broken(fut: Future) -> bool:
 class ProcessExecutor(_FutureExecutor):
     """A pool of long-lived local worker processes."""
 
-    def __init__(self, knee: KneeModel, workers: int):
+    def __init__(self, knee: Knees, workers: int):
         super().__init__()
         configured_time_limit_s()
         self.description = f"{workers} local worker processes"
@@ -278,7 +283,7 @@ class ProcessExecutor(_FutureExecutor):
 class DaskExecutor(_FutureExecutor):
     """Tasks on a Dask distributed cluster (existing, or a local one on loopback)."""
 
-    def __init__(self, knee: KneeModel, scheduler: str | None, workers: int):
+    def __init__(self, knee: Knees, scheduler: str | None, workers: int):
         super().__init__()
         try:
             from distributed import Client, LocalCluster
@@ -302,7 +307,10 @@ class DaskExecutor(_FutureExecutor):
             self.description = f"Dask local cluster, {workers} workers on {LOOPBACK}"
         configured_time_limit_s()
         self._client.run(worker.warm_up, knee)
-        self._knee = self._client.scatter(knee, broadcast=True)
+        if isinstance(knee, KneeModel):
+            self._knee = self._client.scatter(knee, broadcast=True)
+        else:  # the knees as one object (a mapping would be scattered value by value)
+            self._knee = self._client.scatter([dict(knee)], broadcast=True)[0]
 
     def submit(self, task: Task) -> None:
         fut = self._client.submit(worker.run_task_limited, self._knee, task,
@@ -331,7 +339,7 @@ class DaskExecutor(_FutureExecutor):
             self._cluster.close()
 
 
-def make_executor(knee: KneeModel, kind: str = "local", workers: int | None = None,
+def make_executor(knee: Knees, kind: str = "local", workers: int | None = None,
                   scheduler: str | None = None) -> Executor:  # fmt: skip
     """The executor for ``kind`` ("local" or "dask") with ``workers`` (default: all cores)."""
     n = workers or default_workers()

@@ -5,7 +5,10 @@ parameter set as resolved YAML and the bone-profile coefficients), the fibre str
 the knee flexion, the ligament model, the excitation and steady-state settings, the
 integrator settings, whether histories are stored, the case-record format, the kneesim
 version and a digest of every kneesim source file (:func:`kneesim._cache.package_digest`),
-so results of other code are never reused, even without a version bump. Floats enter
+so results of other code are never reused, even without a version bump. In a sweep over
+parameters (``sweep.parameters``) the swept values of the case's point enter its
+condition's hash too, so every point has its own hashes even where a value changes nothing
+else; without swept parameters the hashes are those of a plain sweep. Floats enter
 through ``repr`` (shortest round-trip form), so equal inputs give equal hashes on every
 platform.
 """
@@ -50,21 +53,32 @@ def knee_fingerprint(knee: KneeModel, parameters_yaml: str) -> str:
     return _digest({"parameters": parameters_yaml, "curves": curves})
 
 
-def condition_hash(knee_hash: str, strengths: Sequence[float], flexion_rad: float) -> str:
-    """Hash of what a condition's seated equilibrium and modes depend on."""
-    return _digest({
+def _swept(payload: dict, swept: dict[str, Any] | None) -> dict:
+    """``payload`` with the swept values of a parameter point (unchanged without any)."""
+    if swept:
+        payload["swept"] = {k: repr(v) for k, v in swept.items()}
+    return payload
+
+
+def condition_hash(knee_hash: str, strengths: Sequence[float], flexion_rad: float,
+                   swept: dict[str, Any] | None = None) -> str:  # fmt: skip
+    """Hash of what a condition's seated equilibrium and modes depend on (``swept``: the
+    values of the point's swept keys, if any)."""
+    return _digest(_swept({
         "kneesim_version": kneesim.__version__, "code": package_digest(),
         "record": CASE_RECORD_VERSION,
         "knee": knee_hash, "strengths": _floats(strengths), "flexion_rad": repr(flexion_rad),
-    })  # fmt: skip
+    }, swept))  # fmt: skip
 
 
-def strengths_hash(knee_hash: str, strengths: Sequence[float]) -> str:
-    """Hash of a knee under a ligament condition (a case's settings are hashed with it)."""
-    return _digest({
+def strengths_hash(knee_hash: str, strengths: Sequence[float],
+                   swept: dict[str, Any] | None = None) -> str:  # fmt: skip
+    """Hash of a knee under a ligament condition (a case's settings are hashed with it;
+    ``swept``: the values of the point's swept keys, if any)."""
+    return _digest(_swept({
         "kneesim_version": kneesim.__version__, "code": package_digest(),
         "record": CASE_RECORD_VERSION, "knee": knee_hash, "strengths": _floats(strengths),
-    })  # fmt: skip
+    }, swept))  # fmt: skip
 
 
 def _fields(settings: Any) -> dict[str, Any]:

@@ -43,7 +43,8 @@ class ExecutionSettings:
     workers: int | None = None
     scheduler: str | None = None
 
-    def make_executor(self, knee: KneeModel, configured: Execution) -> Executor:
+    def make_executor(self, knee: KneeModel | dict[str, KneeModel],
+                      configured: Execution) -> Executor:  # fmt: skip
         """The executor these settings choose, the scenario's ``sweep.execution`` otherwise."""
         return make_executor(knee, self.executor or configured.executor,
                              self.workers or configured.workers,
@@ -65,6 +66,8 @@ class SweepSummary:
     modes: dict[tuple[int, int, str], list] = field(default_factory=dict)
     conditions: tuple[str, ...] = ()
     models: tuple[str, ...] = ()
+    #: Labels of the parameter points (``key=value unit, ...``; ``("",)``: none swept).
+    points: tuple[str, ...] = ("",)
     linearisation: str = "describing"
     table: SummaryTable | None = None  # case-by-case sweeps: the exercise's per-case table
 

@@ -17,6 +17,12 @@ top-level ``deficiencies`` and ``ligament_model`` keys are rejected in a sweep f
       models: [elastic, viscoelastic]        # or: both
       reference: true                        # add the intact knee first
       execution: {executor: local, workers: 2}
+      parameters:                            # optional: each value its own knee
+        contact.tibiofemoral.stiffness_n_per_m2: [6.0e+7, 1.2e+8]
+
+``sweep.parameters`` sweeps any key ``--set`` accepts (a dotted scenario key or a parameter
+of the knee) over a list of values; several keys give their cross product, and each key is
+one more dimension of the result file (:mod:`kneesim.output.sweep_parameters`).
 """
 
 from __future__ import annotations
@@ -29,6 +35,7 @@ from pydantic import (
     BeforeValidator,
     ConfigDict,
     Field,
+    PrivateAttr,
     ValidationError,
     WithJsonSchema,
     model_validator,
@@ -137,8 +144,94 @@ class Analysis(_Strict):
     )  # fmt: skip
 
 
+#: A value of a swept key: a number, a text (``5%``, a parameter-set name) or true/false.
+SweptValue = bool | int | float | str
+#: Most swept keys of one sweep [-], most values of one key [-] and most points of their
+#: cross product [-]: every point builds and holds its own knee in every worker (a knee is
+#: of the order of a megabyte), so the limit keeps a sweep's memory bounded.
+MAX_SWEPT_KEYS = 8
+MAX_SWEPT_VALUES = 100
+MAX_PARAMETER_POINTS = 256
+#: A dotted key as ``--set`` takes it.
+DOTTED_KEY_PATTERN = r"^[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z0-9_]+)*$"
+#: Scenario keys a sweep cannot sweep over, and what to use instead.
+UNSWEPT_KEYS = {
+    "sweep": "the sweep block itself; set it directly",
+    "output": "where the sweep writes; one file holds every point",
+    "exercise": "one exercise per sweep; run one sweep per exercise",
+    "deficiencies": "the ligament condition; use sweep.conditions (-l/-s, --condition)",
+    "ligament_model": "the ligament model; use sweep.models (--model)",
+    "excitation.frequencies_hz": "the frequency dimension; use excitation.frequencies_hz (-f)",
+}
+#: Names a swept key cannot have: the dimensions and datasets of the sweep files.
+RESERVED_NAMES = frozenset({
+    "condition", "model", "frequency", "fibre", "component", "case", "peak", "mode",
+    "linearisation", "amplitude", "strength", "status", "flexion", "force", "time",
+    "parameter_point", "runs", "cases", "conditions", "analysis", "scenario", "parameters",
+})  # fmt: skip
+#: JSON Schema of ``sweep.parameters`` (the limits on counts are left to validation).
+SWEEP_PARAMETERS_JSON_SCHEMA = {
+    "type": "object",
+    "propertyNames": {"pattern": DOTTED_KEY_PATTERN},
+    "maxProperties": MAX_SWEPT_KEYS,
+    "additionalProperties": {
+        "type": "array", "minItems": 1, "maxItems": MAX_SWEPT_VALUES, "uniqueItems": True,
+        "items": {"type": ["number", "string", "boolean"]},
+    },
+}  # fmt: skip
+
+
+def unswept_reason(key: str) -> str | None:
+    """Why ``key`` cannot be swept (None: it can)."""
+    for prefix, reason in UNSWEPT_KEYS.items():
+        if key == prefix or key.startswith(prefix + "."):
+            return reason
+    if key in RESERVED_NAMES:
+        return "a name of the sweep file's own dimensions"
+    return None
+
+
+def _value_identity(value: SweptValue) -> tuple[str, object]:
+    """Equal for values that would be one coordinate value (1 and 1.0 are the same)."""
+    if isinstance(value, bool):
+        return "bool", value
+    if isinstance(value, int | float):
+        return "number", float(value)
+    return "text", value
+
+
+def check_swept_parameters(parameters: dict[str, list]) -> None:
+    """Counts, key spelling and distinct values of ``sweep.parameters`` (a ValueError
+    naming the key otherwise)."""
+    import re
+
+    if len(parameters) > MAX_SWEPT_KEYS:
+        raise ValueError(f"{len(parameters)} swept keys, more than the limit of "
+                         f"{MAX_SWEPT_KEYS}")  # fmt: skip
+    points = 1
+    for key, values in parameters.items():
+        if not re.fullmatch(DOTTED_KEY_PATTERN, key):
+            raise ValueError(f"{key!r} is not a dotted key like contact.tibiofemoral."
+                             "stiffness_n_per_m2")  # fmt: skip
+        reason = unswept_reason(key)
+        if reason is not None:
+            raise ValueError(f"{key} cannot be swept ({reason})")
+        if not values:
+            raise ValueError(f"{key}: give at least one value")
+        if len(values) > MAX_SWEPT_VALUES:
+            raise ValueError(f"{key}: {len(values)} values, more than the limit of "
+                             f"{MAX_SWEPT_VALUES}")  # fmt: skip
+        if len({_value_identity(v) for v in values}) != len(values):
+            raise ValueError(f"{key}: values repeated: {values}; give each value once")
+        points *= len(values)
+    if points > MAX_PARAMETER_POINTS:
+        raise ValueError(f"the swept keys give {points} points, more than the limit of "
+                         f"{MAX_PARAMETER_POINTS}; sweep fewer values")  # fmt: skip
+
+
 class SweepSpec(_Strict):
-    """The grid: conditions x ligament models x the base scenario's frequencies."""
+    """The grid: conditions x ligament models x the base scenario's frequencies (x the
+    values of the swept parameters)."""
 
     conditions: list[ConditionSpec] = Field(
         default_factory=list, description="ligament conditions (the intact reference is "
@@ -152,12 +245,28 @@ class SweepSpec(_Strict):
     )  # fmt: skip
     execution: Execution = Field(default_factory=Execution)
     analysis: Analysis = Field(default_factory=Analysis)
+    parameters: Annotated[dict[str, list[SweptValue]],
+                          WithJsonSchema(SWEEP_PARAMETERS_JSON_SCHEMA)] = Field(
+        default_factory=dict, description="swept keys: any dotted key --set accepts (a "
+        "scenario key or a parameter of the knee) -> its values; several keys give their "
+        "cross product; each value builds its own knee; one grid dimension per key",
+    )  # fmt: skip
+    #: Swept keys given on the command line (``--sweep-param``), so errors name the option.
+    _command_line_keys: frozenset[str] = PrivateAttr(default_factory=frozenset)
 
     @model_validator(mode="after")
     def _distinct(self) -> SweepSpec:
         if len(set(self.models)) != len(self.models):
             raise ValueError(f"models repeated: {self.models}")
+        try:
+            check_swept_parameters(self.parameters)
+        except ValueError as exc:
+            raise ValueError(f"parameters: {exc}") from None
         return self
+
+    def swept_key_option(self, key: str) -> str:
+        """How an error names a swept key: ``--sweep-param`` or ``sweep.parameters.KEY``."""
+        return "--sweep-param" if key in self._command_line_keys else f"sweep.parameters.{key}"
 
 
 #: Exercises a sweep can run (conditions x models; frequencies for the nervous leg).
@@ -359,6 +468,7 @@ def with_overrides(
     pairs: list[tuple[str, list[str]]] | None = None,
     conditions: list[dict[str, float]] | None = None,
     settings: list[tuple[str, Any]] | None = None,
+    sweep_parameters: dict[str, list[Any]] | None = None,
 ) -> SweepScenario:  # fmt: skip
     """The scenario with command-line grid options applied (re-validated).
 
@@ -367,7 +477,8 @@ def with_overrides(
     ``conditions`` (combined deficiencies, ``--condition ACL=0.05,MCL=0``). ``ligaments`` x
     ``strengths`` (every strength for every ligament) is the form for callers without the
     command-line order. ``settings`` are ``--set`` values
-    (:func:`kneesim.config.settings.apply_settings`).
+    (:func:`kneesim.config.settings.apply_settings`); ``sweep_parameters`` are swept keys
+    (``--sweep-param``), added to (or replacing the same keys of) ``sweep.parameters``.
     """
     from kneesim.config.settings import apply_settings
 
@@ -403,4 +514,43 @@ def with_overrides(
         data.pop(key, None)
     if settings:
         data = apply_settings(data, settings, SweepScenario.model_fields, source)
-    return sweep_from_mapping(data, source)
+    if sweep_parameters:
+        merged = {**data["sweep"].get("parameters", {}), **sweep_parameters}
+        try:
+            check_swept_parameters(merged)
+        except ValueError as exc:
+            raise KneesimUserError(str(exc), source=source, key="--sweep-param") from None
+        data["sweep"]["parameters"] = merged
+    out = sweep_from_mapping(data, source)
+    if sweep_parameters:
+        out.sweep._command_line_keys = frozenset(sweep_parameters)  # noqa: SLF001
+    return out
+
+
+def parse_sweep_parameter(text: str, option: str = "--sweep-param") -> tuple[str, list[Any]]:
+    """``KEY=v1,v2,...`` as ``(dotted key, [values])``, each value read as ``--set`` reads
+    one (:func:`kneesim.config.settings.parse_setting`); a user error naming ``option``."""
+    from kneesim.config.settings import parse_setting
+
+    key, sep, values = str(text).partition("=")
+    items = [v for v in values.split(",")] if sep else []
+    if not sep or not values.strip() or any(not v.strip() for v in items):
+        raise KneesimUserError(f"expected KEY=v1,v2,... with a dotted KEY, got {text!r}; e.g. "
+                               "--sweep-param contact.tibiofemoral.stiffness_n_per_m2=6e7,1.2e8",
+                               key=option)  # fmt: skip
+    parsed = [parse_setting(f"{key}={v}", option) for v in items]
+    key = parsed[0][0]
+    return key, [v for _, v in parsed]
+
+
+def parse_sweep_parameters(texts: list[str] | None,
+                           option: str = "--sweep-param") -> dict[str, list[Any]]:  # fmt: skip
+    """Every ``--sweep-param`` (a key given twice is a user error)."""
+    out: dict[str, list[Any]] = {}
+    for text in texts or []:
+        key, values = parse_sweep_parameter(text, option)
+        if key in out:
+            raise KneesimUserError(f"{key} is swept twice; give all its values in one "
+                                   f"{option} {key}=v1,v2", key=option)  # fmt: skip
+        out[key] = values
+    return out

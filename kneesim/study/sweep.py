@@ -2,7 +2,8 @@
 
 Flow (no maths, no printing; a reporter displays progress):
 
-1. resolve the grid (:func:`kneesim.study.grid.build_grid`), build the knee once;
+1. resolve the grid (:func:`kneesim.study.grid.build_grid`), build the knee once (once
+   per parameter point in a sweep over parameters: every worker holds each point's knee);
 2. with ``resume``, read the finished (status ok) cases of the existing file by hash;
 3. write a new file holding the layout and the reused cases (one atomic write);
 4. submit one task per condition (seated equilibrium + linearised modes); as each
@@ -32,6 +33,7 @@ from kneesim.errors import KneesimUserError
 from kneesim.exercises.base import solver_options
 from kneesim.exercises.registry import get_exercise
 from kneesim.output.provenance import provenance
+from kneesim.output.sweep_parameters import point_label, point_labels
 from kneesim.output.sweep_results import (
     SweepLayout,
     create_sweep_file,
@@ -63,22 +65,33 @@ from kneesim.study.worker import (
 
 
 def case_label(grid: SweepGrid, spec: CaseSpec) -> str:
-    """``ACL 5%, viscoelastic, 30 Hz``."""
-    cond = grid.conditions[spec.condition_index].label
-    return f"{cond}, {spec.model}, {spec.settings.frequency_hz:g} Hz"
+    """``ACL 5%, viscoelastic, 30 Hz`` (then ``, KEY=value unit`` of a swept parameter)."""
+    cond = grid.conditions[_flat_condition(spec)]
+    label = f"{cond.label}, {spec.model}, {spec.settings.frequency_hz:g} Hz"
+    point = point_label(grid.parameters, spec.point) if grid.parameters else ""
+    return f"{label}, {point}" if point else label
+
+
+def _flat_condition(spec: CaseSpec) -> int:
+    """Index of a case's condition in ``SweepGrid.conditions`` (over every point)."""
+    return spec.grid_condition if spec.grid_condition >= 0 else spec.condition_index
 
 
 def grid_layout(grid: SweepGrid) -> SweepLayout:
     """The file layout of a grid."""
     return SweepLayout(
-        conditions=tuple(c.label for c in grid.conditions), models=grid.models,
+        conditions=grid.labels or tuple(c.label for c in grid.conditions), models=grid.models,
         frequencies_hz=grid.frequencies_hz, amplitudes_m=grid.amplitudes_m,
-        strengths=np.array([c.strengths for c in grid.conditions]),
+        strengths=np.array([c.strengths for c in grid.conditions[:len(grid.labels) or None]]),
         case_ids=tuple(c.case_id for c in grid.cases),
         case_hashes=tuple(c.hash for c in grid.cases),
         case_grid_index=np.array([(c.condition_index, c.model_index, c.frequency_index)
                                   for c in grid.cases], dtype=np.int64).reshape(-1, 3),
-    )
+        parameters=grid.parameters,
+        case_point=np.array([c.point for c in grid.cases], dtype=np.int64)
+        if grid.parameters else None,
+        point_amplitudes_m=grid.point_amplitudes_m if grid.parameters else None,
+    )  # fmt: skip
 
 
 def sweep_header(grid: SweepGrid) -> dict:
@@ -98,11 +111,11 @@ def sweep_header(grid: SweepGrid) -> dict:
 
 
 def _case_task(spec: CaseSpec, grid: SweepGrid, record: ConditionRecord) -> CaseTask:
-    return CaseTask(index=spec.index, hash=spec.hash,
-                    strengths=grid.conditions[spec.condition_index].strengths,
+    cond = grid.conditions[_flat_condition(spec)]
+    return CaseTask(index=spec.index, hash=spec.hash, strengths=cond.strengths,
                     viscoelastic=spec.viscoelastic, settings=spec.settings,
                     options=spec.options, save_histories=spec.save_histories,
-                    equilibrium=record.equilibrium)
+                    equilibrium=record.equilibrium, knee=cond.knee)  # fmt: skip
 
 
 def _previous_cases(output: Path, resume: bool) -> dict[str, CaseRecord]:
@@ -136,7 +149,7 @@ class _SweepRun:
     def condition_done(self, record: ConditionRecord, executor) -> None:
         self.conditions[record.condition_index] = record
         write_condition(self.output, record.condition_index, record)
-        specs = [s for s in self.grid.cases if s.condition_index == record.condition_index
+        specs = [s for s in self.grid.cases if _flat_condition(s) == record.condition_index
                  and s.index not in self.records]  # fmt: skip
         if record.status != STATUS_OK:
             failed = []
@@ -193,9 +206,11 @@ def run_frequency_sweep(scenario: SweepScenario, source: Path | str, output: Pat
             rec = previous[spec.hash]
             rec.index = spec.index
             reused.append(rec)
-    meta = [{"label": c.label, "hash": c.hash, "deficiencies": c.deficiencies}
+    meta = [{"label": c.label, "hash": c.hash, "deficiencies": c.deficiencies,
+             "parameters": point_label(grid.parameters, c.point) if grid.parameters else ""}
             for c in grid.conditions]  # fmt: skip
-    executor = execution.make_executor(grid.knee, scenario.sweep.execution)
+    executor = execution.make_executor(grid.knees if grid.parameters else grid.knee,
+                                       scenario.sweep.execution)  # fmt: skip
     status, created = "interrupted", False
     try:
         _remove_stale_temporaries(out)
@@ -204,9 +219,10 @@ def run_frequency_sweep(scenario: SweepScenario, source: Path | str, output: Pat
         run.records.update({r.index: r for r in reused})
         reporter.started(len(grid.cases), len(reused), executor.description)
         for cond in grid.conditions:
-            executor.submit(ConditionTask(cond.index, cond.hash, cond.strengths,
-                                          grid.flexion_rad, grid.models,
-                                          scenario.sweep.analysis.modes))  # fmt: skip
+            flexion = grid.flexion_rad if np.isnan(cond.flexion_rad) else cond.flexion_rad
+            executor.submit(ConditionTask(cond.index, cond.hash, cond.strengths, flexion,
+                                          grid.models, scenario.sweep.analysis.modes,
+                                          cond.knee))  # fmt: skip
         while executor.pending:
             done = executor.wait(POLL_INTERVAL_S)
             cases = [r for r in done if isinstance(r, CaseRecord)]
@@ -239,10 +255,12 @@ def _remove_stale_temporaries(out: Path) -> None:
 
 
 def _grid_array(run: _SweepRun, name: str) -> np.ndarray:
-    values = np.full(run.layout.shape, np.nan)
+    """(condition over every point, model, frequency) values of the finished cases."""
+    grid = run.grid
+    values = np.full((len(grid.conditions), len(grid.models), len(grid.frequencies_hz)), np.nan)
     for i, r in run.records.items():
-        c, m, k = run.layout.case_grid_index[i]
-        values[c, m, k] = getattr(r, name)
+        spec = grid.cases[i]
+        values[_flat_condition(spec), spec.model_index, spec.frequency_index] = getattr(r, name)
     return values
 
 
@@ -257,6 +275,7 @@ def _analyse(run: _SweepRun, scenario: SweepScenario, out: Path, executor: str,
             for p in find_resonances(grid.frequencies_hz, ratio[c, m],
                                      scenario.sweep.analysis.min_prominence):  # fmt: skip
                 peaks.append({"condition": cond.label, "model": model, "condition_index": c,
+                              "point": cond.point,
                               "model_index": m, "frequency_hz": p.frequency_hz,
                               "height": p.height, "grid_frequency_hz": p.grid_frequency_hz,
                               "grid_height": p.grid_height, "prominence": p.prominence,
@@ -277,15 +296,21 @@ def _analyse(run: _SweepRun, scenario: SweepScenario, out: Path, executor: str,
         output=out, n_cases=len(grid.cases), n_failed=len(failures) + missing,
         n_reused=n_reused, executor=executor, failures=failures, peaks=peaks, modes=modes,
         conditions=tuple(c.label for c in grid.conditions), models=grid.models,
-        linearisation=primary,
+        linearisation=primary, points=point_labels(grid.parameters),
     )
 
 
 def frequency_grid_shape(scenario: SweepScenario, source: str) -> tuple[str, int]:
     """``kneesim validate``'s description of the grid, and its number of cases."""
     grid = build_grid(scenario, source)
-    return (f"{len(grid.conditions)} conditions x {len(grid.models)} models x "
-            f"{len(grid.frequencies_hz)} frequencies", len(grid.cases))  # fmt: skip
+    return (f"{parameters_shape(grid.parameters)}{len(grid.labels)} conditions x "
+            f"{len(grid.models)} models x {len(grid.frequencies_hz)} frequencies",
+            len(grid.cases))  # fmt: skip
+
+
+def parameters_shape(parameters) -> str:
+    """``2 values of KEY x `` per swept key ("" without any)."""
+    return "".join(f"{len(p.values)} values of {p.key} x " for p in parameters)
 
 
 #: The sweep engines by the ``sweep_engine`` an exercise declares: how to run a sweep and

@@ -2,8 +2,9 @@
 
 Tasks and their records are small picklable dataclasses, so the same functions serve the
 in-process executor, the process pool and Dask. A worker holds the knee it was started
-with (:func:`init_worker`) and loads the compiled kernels once, at start-up
-(:func:`warm_up`), from numba's on-disk cache; every later case reuses them.
+with (:func:`init_worker`), or the knees of a sweep over parameters by name (a task's
+``knee`` names its own; :func:`knee_for`), and loads the compiled kernels once, at
+start-up (:func:`warm_up`), from numba's on-disk cache; every later case reuses them.
 
 Failure isolation: :func:`run_task` turns any exception of a task (a solver failure, no
 equilibrium, a bug) into a record with ``status="failed"`` and the message, so one bad
@@ -20,6 +21,7 @@ from __future__ import annotations
 import os
 import socket
 import time
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, Protocol
 
@@ -60,7 +62,9 @@ from kneesim.study.interrupts import TimeLimitExceeded, time_limit, time_limit_m
 
 __all__ = ["HISTORY_UNITS", "STATUS_FAILED", "STATUS_OK", "CaseRecord", "ConditionRecord"]
 
-_WORKER_KNEE: KneeModel | None = None
+#: The knee a worker holds, or the knees of a sweep over parameters by name.
+Knees = KneeModel | Mapping[str, KneeModel]
+_WORKER_KNEE: Knees | None = None
 #: Where a pool worker reports the tasks it starts (``(task key, pid, time.monotonic())``),
 #: so the executor knows which process holds a task that overran (see init_worker).
 _STARTS: Any = None
@@ -85,6 +89,7 @@ class ConditionTask:
     flexion_rad: float
     models: tuple[str, ...]
     modes: bool
+    knee: str = ""
 
     def run(self, knee: KneeModel) -> ConditionRecord:
         return solve_condition(knee, self)
@@ -106,6 +111,7 @@ class CaseTask:
     options: SolverOptions
     save_histories: bool
     equilibrium: SeatedEquilibrium
+    knee: str = ""
 
     def run(self, knee: KneeModel) -> CaseRecord:
         return run_case(knee, self)
@@ -126,6 +132,7 @@ class ExerciseTask:
     viscoelastic: bool
     settings: Any
     options: SolverOptions
+    knee: str = ""
 
     def run(self, knee: KneeModel) -> ExerciseRecord:
         return run_exercise_case(knee, self)
@@ -152,13 +159,26 @@ def worker_name() -> str:
     return f"{socket.gethostname()}:{os.getpid()}"
 
 
-def warm_up(knee: KneeModel) -> float:
+def knee_for(knees: Knees, task: Any) -> KneeModel:
+    """The knee a task runs on: the one knee, or the task's ``knee`` among several."""
+    if isinstance(knees, Mapping):
+        name = getattr(task, "knee", "")
+        if name not in knees:
+            raise RuntimeError(f"the worker holds no knee {name!r}")
+        return knees[name]
+    return knees
+
+
+def warm_up(knee: Knees) -> float:
     """Load every compiled kernel a case uses (from numba's cache); returns seconds taken.
 
     Integrates a model with both bones fixed (no state) for zero time with each integrator
-    and records its details: the kernels' argument types do not depend on the mounts.
+    and records its details: the kernels' argument types do not depend on the mounts (nor
+    on the knee's values, so one knee of several warms them all up).
     """
     start = time.perf_counter()
+    if isinstance(knee, Mapping):
+        knee = next(iter(knee.values()))
     model = assemble(knee, {b: Fixed((0.0, 0.0, 0.0)) for b in BODY_ORDER}, None, True)
     scratch = model.scratch()
     for method in INTEGRATORS:
@@ -167,8 +187,9 @@ def warm_up(knee: KneeModel) -> float:
     return time.perf_counter() - start
 
 
-def init_worker(knee: KneeModel, starts: Any = None) -> None:
-    """Process-pool initializer: keep the knee and load the kernels once per worker.
+def init_worker(knee: Knees, starts: Any = None) -> None:
+    """Process-pool initializer: keep the knee (or knees) and load the kernels once per
+    worker.
 
     ``starts``: a multiprocessing queue on which each task's start is reported.
     """
@@ -189,17 +210,18 @@ def run_task_in_worker(task: SweepTask):
     return run_task(_WORKER_KNEE, task)
 
 
-def run_task(knee: KneeModel, task: SweepTask):
-    """Run a task; its own failures come back as failed records."""
-    return task.run(knee)
+def run_task(knee: Knees, task: SweepTask):
+    """Run a task on its knee; its own failures come back as failed records."""
+    return task.run(knee_for(knee, task))
 
 
-def run_task_limited(knee: KneeModel, task: SweepTask, limit_s: float | None):
+def run_task_limited(knee: Knees, task: SweepTask, limit_s: float | None):
     """:func:`run_task` stopped after ``limit_s`` seconds of wall-clock time (None: never).
 
     A stopped task comes back as a failed record whose message gives the limit.
     """
     start = time.perf_counter()
+    knee = knee_for(knee, task)
     try:
         with time_limit(limit_s):
             return task.run(knee)
