@@ -142,8 +142,8 @@ def run(scenario: str | os.PathLike | Mapping[str, Any], output: str | os.PathLi
 def sweep(scenario: str | os.PathLike | Mapping[str, Any] | None = None, *,
           output: str | os.PathLike | None = None, ligaments: list[str] | None = None,
           strengths: list[str] | None = None, frequencies_hz: list[float] | None = None,
-          models: str | None = None, workers: int | None = None, resume: bool = False,
-          force: bool = False):  # fmt: skip
+          models: str | None = None, parameters: Mapping[str, list] | None = None,
+          workers: int | None = None, resume: bool = False, force: bool = False):  # fmt: skip
     """Run a sweep (as ``kneesim sweep``) and return its file as a tree.
 
     Parameters
@@ -154,6 +154,10 @@ def sweep(scenario: str | os.PathLike | Mapping[str, Any] | None = None, *,
         HDF5 file; default the scenario's ``output.path``.
     ligaments, strengths, frequencies_hz, models
         Grid options as ``-l``, ``-s``, ``-f``, ``-m`` of ``kneesim sweep``.
+    parameters : mapping, optional
+        Swept keys as ``--sweep-param``: ``{"contact.tibiofemoral.stiffness_n_per_m2":
+        [6e7, 1.2e8]}``; each key is one more dimension of the result, first in every
+        grid array, so ``tree.ds.relative_amplitude.sel({key: 6e7})`` selects a value.
     workers : int, optional
         Worker processes (default all cores; 1: serial).
     resume, force : bool
@@ -177,7 +181,8 @@ def sweep(scenario: str | os.PathLike | Mapping[str, Any] | None = None, *,
             source = str(path)
         sc = with_overrides(base, source, ligaments=ligaments, strengths=strengths,
                             frequencies_hz=frequencies_hz, models=models,
-                            output=str(output) if output is not None else None)  # fmt: skip
+                            output=str(output) if output is not None else None,
+                            sweep_parameters={k: list(v) for k, v in (parameters or {}).items()})
         out = check_sweep_output(sc, source, output, resume, force)
         with output_lock(out):
             summary = run_sweep(sc, source, out, execution=ExecutionSettings(workers=workers),

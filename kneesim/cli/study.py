@@ -151,8 +151,10 @@ def print_sweep_summary(summary) -> None:
         return
     table = Table(title="resonances (peaks refined by quadratic interpolation) and "
                   "linearised modes")  # fmt: skip
-    for col in ("condition", "model", "swept peak: f [Hz] (height)",
-                "modes: f_n [Hz] (zeta)", "visco. linearisation"):  # fmt: skip
+    swept = len(summary.points) > 1 or any(summary.points)
+    per_point = max(len(summary.conditions) // max(len(summary.points), 1), 1)
+    for col in ("parameters",) * swept + ("condition", "model", "swept peak: f [Hz] (height)",
+                                           "modes: f_n [Hz] (zeta)", "visco. linearisation"):
         table.add_column(col, overflow="fold")
     for c, cond in enumerate(summary.conditions):
         for m, model in enumerate(summary.models):
@@ -164,7 +166,8 @@ def print_sweep_summary(summary) -> None:
             extra = ""
             if model == "viscoelastic" and lin != "flat":
                 extra = f"; flat: {_format_modes(summary.modes.get((c, m, 'flat'), []))}"
-            table.add_row(cond, model, text, _format_modes(modes) + extra,
+            point = (summary.points[c // per_point],) if swept else ()
+            table.add_row(*point, cond, model, text, _format_modes(modes) + extra,
                           lin if model == "viscoelastic" else "-")  # fmt: skip
     console.print(table)
     _print_failures(summary)
@@ -274,7 +277,7 @@ def _pairs_from_command_line(ctx: typer.Context | None) -> list[tuple[str, list[
 def _grid_scenario(scenario: Path | None, ligaments, strengths, frequencies, model,
                    no_reference: bool, save_histories: bool | None, output: Path | None,
                    conditions: list[str] | None = None, settings: list[str] | None = None,
-                   ctx: typer.Context | None = None):
+                   ctx: typer.Context | None = None, sweep_parameters: list[str] | None = None):
     """Sweep scenario from ``--scenario`` (or defaults) and the grid options.
 
     ``-l``/``-s`` are paired in their command-line order; ``ligaments`` and ``strengths``
@@ -286,6 +289,7 @@ def _grid_scenario(scenario: Path | None, ligaments, strengths, frequencies, mod
         SweepScenario,
         load_sweep_scenario,
         parse_condition,
+        parse_sweep_parameters,
         with_overrides,
     )
 
@@ -300,6 +304,7 @@ def _grid_scenario(scenario: Path | None, ligaments, strengths, frequencies, mod
         pairs = [(lig, list(strengths or [])) for lig in ligaments or []]
     combined = [parse_condition(c) for c in conditions or []]
     parsed_settings = parse_settings(settings)
+    swept = parse_sweep_parameters(sweep_parameters)
     if scenario is not None:
         base, _ = load_sweep_scenario(scenario)
         source = str(scenario)
@@ -313,7 +318,7 @@ def _grid_scenario(scenario: Path | None, ligaments, strengths, frequencies, mod
         frequencies_hz=parse_frequencies(frequencies) if frequencies else None,
         models=model, reference=False if no_reference else None,
         save_histories=save_histories, output=str(output) if output is not None else None,
-        settings=parsed_settings,
+        settings=parsed_settings, sweep_parameters=swept,
     ), source  # fmt: skip
 
 
@@ -331,6 +336,13 @@ def print_resolved_grid(scenario, source: str) -> None:
     if overrides:
         err_console.print("  parameter overrides: " + ", ".join(
             f"{k}={v}" for k, v in overrides.items()), highlight=False)  # fmt: skip
+    from kneesim.output.sweep_parameters import value_text
+    from kneesim.study.grid import swept_parameters
+
+    for p in swept_parameters(scenario):
+        unit = "" if p.units == "1" else f" [{p.units}]"
+        err_console.print(f"  swept: {p.key}{unit} = " + ", ".join(
+            value_text(v) for v in p.values), highlight=False)  # fmt: skip
 
 
 LigamentOpt = Annotated[list[str] | None, typer.Option(
@@ -350,6 +362,11 @@ SetOpt = Annotated[list[str] | None, typer.Option(
     help="KEY=VALUE, repeatable: a dotted scenario key (knee.flexion_deg=80) or a "
     "parameter of the knee (contact.tibiofemoral.stiffness_n_per_m2=8e7), validated like "
     "the file")]
+SweepParamOpt = Annotated[list[str] | None, typer.Option(
+    "--sweep-param", metavar="KEY=V1,V2",
+    help="sweep a dotted key --set accepts (scenario key or parameter of the knee) over "
+    "comma-separated values, each validated like --set; repeatable (cross product); each "
+    "value builds its own knee; one result dimension per key")]
 FrequenciesOpt = Annotated[str | None, typer.Option(
     "--frequencies", "-f", metavar="HZ",
     help="Hz: comma list 5,10,20 or range 5:40:2.5 (default: the "
@@ -367,6 +384,7 @@ Examples:
   kneesim sweep -c "ACL=0.05,MCL=0" -m viscoelastic -f 20,30 --dry-run
   kneesim sweep --scenario scenarios/thesis/fig30_acl10_acl5_vs_intact.yaml --resume
   kneesim sweep -l ACL -s 0 --set contact.tibiofemoral.stiffness_n_per_m2=8e7 -f 20
+  kneesim sweep -l ACL -s 0 -f 20 --sweep-param contact.tibiofemoral.stiffness_n_per_m2=6e7,1.2e8
 """
 
 
@@ -376,6 +394,7 @@ def sweep(
     condition: ConditionOpt = None, frequencies: FrequenciesOpt = None,
     model: ModelOpt = None, scenario: ScenarioOpt = None,
     no_reference: NoReferenceOpt = False, setting: SetOpt = None,
+    sweep_param: SweepParamOpt = None,
     output: Annotated[Path | None, typer.Option(
         "-o", "--output", metavar="H5",
         help="HDF5 output (default: the scenario's output.path, else "
@@ -402,8 +421,8 @@ def sweep(
     or of the knee extension, passive flexion or a laxity test with --scenario.
 
     The grid is the intact knee (unless --no-reference), one condition per -l/-s strength
-    and one per --condition, each under every ligament model; it is printed before the
-    sweep starts (--dry-run: only printed).
+    and one per --condition, each under every ligament model, at every point of the
+    --sweep-param values; it is printed before the sweep starts (--dry-run: only printed).
     """
     from kneesim.study.sweep import ExecutionSettings
 
@@ -411,7 +430,7 @@ def sweep(
         histories = True if save_histories else None
         sc, source = _grid_scenario(scenario, ligament, strength, frequencies, model,
                                     no_reference, histories, output, condition,
-                                    setting, ctx)  # fmt: skip
+                                    setting, ctx, sweep_param)  # fmt: skip
         if dry_run:
             print_resolved_grid(sc, source)
             raise typer.Exit(0)
@@ -456,16 +475,22 @@ def modes(
     for col in ("condition", "model", "mode", "f_n [Hz]", "zeta", "f_d [Hz]", "shape |q|"):
         table.add_column(col, overflow="fold")
     for cond in grid.conditions:
+        knee = grid.knee_of(cond)
+        label = cond.label
+        if grid.parameters:
+            from kneesim.output.sweep_parameters import point_label
+
+            label = f"{label}, {point_label(grid.parameters, cond.point)}"
         try:
-            eq = solve_seated_equilibrium(grid.knee, cond.strengths, grid.flexion_rad)
+            eq = solve_seated_equilibrium(knee, cond.strengths, cond.flexion_rad)
         except Exception as exc:  # noqa: BLE001 - reported per condition
-            table.add_row(cond.label, "-", "-", f"no equilibrium: {exc}", "", "", "")
+            table.add_row(label, "-", "-", f"no equilibrium: {exc}", "", "", "")
             continue
         for name in grid.models:
-            analysis = nervous_leg_modes(grid.knee, cond.strengths, name == "viscoelastic",
+            analysis = nervous_leg_modes(knee, cond.strengths, name == "viscoelastic",
                                          eq, lin)  # fmt: skip
             for j, md in enumerate(analysis.modes):
-                table.add_row(cond.label, name, str(j + 1), *_mode_cells(md))
+                table.add_row(label, name, str(j + 1), *_mode_cells(md))
     console.print(table)
 
 

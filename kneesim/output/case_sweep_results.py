@@ -19,7 +19,11 @@ cases are compared on and the series read onto it). The file::
         <series>(condition[, model], <grid dim>, ...)   NaN where a case did not finish
 
 With ``model_dim`` False (exercises with one ligament law, e.g. the quasi-static ones) the
-grid arrays have no model dimension. Every dataset has a ``units`` attribute and every
+grid arrays have no model dimension. A sweep over parameters (``sweep.parameters``) adds one
+dimension scale per swept key in the sweep group (named by the dotted key, with its units;
+:mod:`kneesim.output.sweep_parameters`), first in every grid array, and the run-table
+columns ``parameter_point`` and one per swept key; without swept parameters the layout is
+exactly the one above. Every dataset has a ``units`` attribute and every
 write goes through :func:`kneesim.output.hdf5.atomic_h5`, so an interrupted sweep leaves a
 valid file with every case finished before the interruption.
 """
@@ -46,6 +50,15 @@ from kneesim.output.hdf5 import (
     write_scale,
 )
 from kneesim.output.results import write_header
+from kneesim.output.sweep_parameters import (
+    SweptParameter,
+    grid_shape,
+    point_index,
+    point_label,
+    read_parameters,
+    write_parameter_columns,
+    write_parameter_scales,
+)
 
 #: The run-table columns every layout has, before and after the layout's own.
 COMMON_ROW_FIELDS = ("status", "message")
@@ -136,14 +149,17 @@ class CaseSweepLayout:
 
 
 def create_case_sweep_file(path: Path, layout: CaseSweepLayout, header: dict, labels,
-                           strengths, models,
-                           cases: list[tuple[str, str, int, int]]) -> None:  # fmt: skip
-    """The file before any case has finished: coordinates and a pending run table."""
+                           strengths, models, cases: list[tuple[str, str, int, int]],
+                           parameters: tuple[SweptParameter, ...] = (),
+                           points: list[int] | None = None) -> None:  # fmt: skip
+    """The file before any case has finished: coordinates and a pending run table
+    (``parameters``: the swept keys, ``points``: each case's parameter point)."""
     with atomic_h5(path) as f:
         write_header(f, **header)
         f.attrs["format"] = layout.format
         f.attrs["status"] = "running"
         g = f.create_group(layout.group)
+        write_parameter_scales(g, parameters)
         write_scale(g, "condition", string_array(labels), "1")
         write_scale(g, "model", string_array(models), "1")
         for scale in layout.scales:
@@ -170,6 +186,7 @@ def create_case_sweep_file(path: Path, layout: CaseSweepLayout, header: dict, la
         write_dims(runs, "worker", string_array([""] * n), "1", case,
                    "host:pid of the worker that ran the case")
         write_flag(runs, "reused", np.zeros(n, dtype=bool), "taken from --resume", case)
+        write_parameter_columns(runs, parameters, np.asarray(points or [0] * n), "case")
         g.create_group("cases")
 
 
@@ -240,6 +257,24 @@ def copy_finished_cases(path: Path, layout: CaseSweepLayout, previous: h5py.File
             runs["reused"][row] = 1
 
 
+def row_index(g: h5py.Group, row: int, model_dim: bool = True) -> tuple[int, ...]:
+    """Index of run-table row ``row`` into the leading axes of the grid arrays: (*swept
+    keys, condition[, model]) (no model without ``model_dim``)."""
+    runs = g["runs"]
+    parameters = read_parameters(g)
+    point = int(runs["parameter_point"][row]) if parameters else 0
+    c, m = int(runs["condition_index"][row]), int(runs["model_index"][row])
+    return (*point_index(parameters, point), c, *((m,) if model_dim else ()))
+
+
+def row_parameters(g: h5py.Group, row: int) -> str:
+    """``key=value unit, ...`` of run-table row ``row`` ("" without swept parameters)."""
+    parameters = read_parameters(g)
+    if not parameters:
+        return ""
+    return point_label(parameters, int(g["runs/parameter_point"][row]))
+
+
 def finish_case_sweep_file(path: Path, layout: CaseSweepLayout, status: str,
                            wall_time_s: float) -> None:  # fmt: skip
     """The grid arrays from the finished cases, then the final status."""
@@ -247,19 +282,19 @@ def finish_case_sweep_file(path: Path, layout: CaseSweepLayout, status: str,
         g = f[layout.group]
         runs, cases = g["runs"], g["cases"]
         grid = layout.grid_values(cases)
+        swept = tuple(p.key for p in read_parameters(g))
         if grid is not None:
             write_scale(g, layout.grid_dim, grid, layout.grid_units, layout.grid_description)
-            lead = tuple(len(g[d]) for d in layout.lead_dims())
+            lead = (*grid_shape(read_parameters(g)), *(len(g[d]) for d in layout.lead_dims()))
             arrays = {s.name: np.full(lead + (len(grid),) + tuple(len(g[d]) for d in s.dims),
                                       np.nan) for s in layout.series}  # fmt: skip
             for row, case_id in enumerate(runs["case_id"].asstr()[:]):
                 if case_id in cases and len(cases[case_id]) > 0:  # a result was stored
-                    c, m = int(runs["condition_index"][row]), int(runs["model_index"][row])
-                    at = (c, m) if layout.model_dim else (c,)
+                    at = row_index(g, row, layout.model_dim)
                     for name, values in layout.on_grid(cases[case_id], grid).items():
                         arrays[name][at] = values
             for s in layout.series:
-                dims = (*layout.lead_dims(), layout.grid_dim, *s.dims)
+                dims = (*swept, *layout.lead_dims(), layout.grid_dim, *s.dims)
                 write_dims(g, s.name, arrays[s.name], s.units, [g[d] for d in dims],
                            s.description)  # fmt: skip
         f.attrs["status"] = status
@@ -267,9 +302,16 @@ def finish_case_sweep_file(path: Path, layout: CaseSweepLayout, status: str,
 
 
 def summary_table(path: Path, layout: CaseSweepLayout) -> SummaryTable:
-    """The layout's summary table of the sweep file at ``path``."""
+    """The layout's summary table of the sweep file at ``path`` (one row per case; a sweep
+    over parameters gets a first column with each case's parameter values)."""
     with open_for_reading(path) as f:
-        return layout.summary_table(f[layout.group])
+        g = f[layout.group]
+        table = layout.summary_table(g)
+        if not read_parameters(g) or len(table.rows) != len(g["runs/case_id"]):
+            return table
+        return SummaryTable(table.title, ("parameters", *table.columns),
+                            tuple((row_parameters(g, i), *row)
+                                  for i, row in enumerate(table.rows)))  # fmt: skip
 
 
 # ------------------------------------------------------------------------------------------
@@ -334,9 +376,11 @@ def grid_values_by_key(path: Path, layout: CaseSweepLayout) -> dict[tuple[str, t
     with open_for_reading(path) as f:
         g = f[layout.group]
         runs = g["runs"]
+        parameters = read_parameters(g)
         conditions, models = g["condition"].asstr()[:], g["model"].asstr()[:]
         for row in range(len(runs["case_id"])):
-            key = (conditions[int(runs["condition_index"][row])],
+            swept = (row_parameters(g, row),) if parameters else ()
+            key = (*swept, conditions[int(runs["condition_index"][row])],
                    models[int(runs["model_index"][row])])  # fmt: skip
             out[("status", key)] = runs["status"].asstr()[row]
         if layout.grid_dim not in g:
@@ -345,10 +389,12 @@ def grid_values_by_key(path: Path, layout: CaseSweepLayout) -> dict[tuple[str, t
         labels = {"condition": list(conditions), "model": list(models),
                   layout.grid_dim: [format_grid_key(v, layout.grid_units)
                                     for v in g[layout.grid_dim][:]]}  # fmt: skip
+        for p in parameters:
+            labels[p.key] = [p.label(v) for v in p.values]
         for s in layout.series:
             for d in s.dims:
                 labels[d] = [x.decode() if isinstance(x, bytes) else str(x) for x in g[d][:]]
-            dims = (*layout.lead_dims(), layout.grid_dim, *s.dims)
+            dims = (*(p.key for p in parameters), *layout.lead_dims(), layout.grid_dim, *s.dims)
             data = g[s.name][:]
             for index in np.ndindex(data.shape):
                 key = tuple(labels[d][i] for d, i in zip(dims, index, strict=True))

@@ -29,6 +29,7 @@ from kneesim.output.case_sweep_results import (
 )
 from kneesim.output.extension_results import save_flexion_figure, write_knee_extension
 from kneesim.output.hdf5 import open_for_reading
+from kneesim.output.sweep_parameters import lead_curves, read_parameters, title_suffix
 
 EXTENSION_SWEEP_FORMAT = "kneesim-extension-sweep"
 GROUP = "extension_sweep"
@@ -182,12 +183,15 @@ def plot_extension_sweep(path: Path, output: Path | None = None) -> list[Path]:
         )
         for tag, ylabel, values in figures:
             fig, ax = plt.subplots(figsize=(7, 4))
-            for c, cond in enumerate(conditions):
+            for c, (at, cond) in enumerate(lead_curves(read_parameters(g), conditions)):
                 for m, model in enumerate(models):
                     style = "--" if model == "elastic" else "-"
-                    ax.plot(flex, values[c, m], style, lw=1.2, label=f"{cond}, {model}",
+                    ax.plot(flex, values[(*at, m)], style, lw=1.2, label=f"{cond}, {model}",
                             color=f"C{c}")  # fmt: skip
             ax.legend(fontsize="small")
+            if read_parameters(g):
+                ax.set_title(title_suffix(read_parameters(g)).strip(),
+                             fontsize="small")  # fmt: skip
             written.append(save_flexion_figure(fig, ax, ylabel, base, tag))
     return written
 

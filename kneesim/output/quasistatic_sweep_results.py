@@ -44,6 +44,7 @@ from kneesim.output.case_sweep_results import (
     SummaryTable,
     fibre_scale,
     grid_of_first_case,
+    row_index,
     same_points,
 )
 from kneesim.output.hdf5 import open_for_reading, string_array
@@ -56,6 +57,7 @@ from kneesim.output.quasistatic_results import (
     write_laxity,
     write_passive_flexion,
 )
+from kneesim.output.sweep_parameters import lead_curves, read_parameters, title_suffix
 
 CASE_SWEEP_FORMAT = "kneesim-case-sweep"
 PASSIVE_FLEXION_SWEEP_GROUP = "passive_flexion_sweep"
@@ -94,12 +96,13 @@ def _cell(value: float, scale: float = 1.0, fmt: str = ".1f") -> str:
 
 
 def _condition_rows(g: h5py.Group):
-    """(condition label, status, condition index) per case of the run table."""
+    """(condition label, status, index into the grid arrays' leading axes) per case of the
+    run table (the leading axes: any swept parameters, then the condition)."""
     runs = g["runs"]
     conditions = g["condition"].asstr()[:]
     for row in range(len(runs["case_id"])):
         c = int(runs["condition_index"][row])
-        yield conditions[c], runs["status"].asstr()[row], c
+        yield conditions[c], runs["status"].asstr()[row], row_index(g, row, model_dim=False)
 
 
 def passive_flexion_table(g: h5py.Group) -> SummaryTable:
@@ -111,8 +114,8 @@ def passive_flexion_table(g: h5py.Group) -> SummaryTable:
         if done:
             force = g["fibre_force"][c]
             cells = [_cell(np.max(_ligament_sum(force, lig))) for lig in TABLE_LIGAMENTS]
-            cells += [_cell(np.max(g["contact_magnitude"][c])),
-                      _cell(g["tibia_anterior_translation"][c, -1], MM_PER_M, "+.2f")]  # fmt: skip
+            last = g["tibia_anterior_translation"][(*c, -1)]
+            cells += [_cell(np.max(g["contact_magnitude"][c])), _cell(last, MM_PER_M, "+.2f")]
         rows.append((label, status, *cells))
     span = ""
     if done:
@@ -132,8 +135,8 @@ def laxity_table(g: h5py.Group) -> SummaryTable:
     for label, status, c in _condition_rows(g):
         cells = ["-"] * (len(TABLE_LIGAMENTS) + 1)
         if done:
-            force = g["fibre_force"][c, -1]
-            cells = [_cell(g["translation"][c, -1], MM_PER_M, "+.2f")]
+            force = g["fibre_force"][(*c, -1)]
+            cells = [_cell(g["translation"][(*c, -1)], MM_PER_M, "+.2f")]
             cells += [_cell(_ligament_sum(force, lig)) for lig in TABLE_LIGAMENTS]
         rows.append((label, status, *cells))
     at = ""
@@ -178,8 +181,8 @@ def _base(path: Path, output: Path | None) -> Path:
 def _per_fibre(plt, g: h5py.Group, name: str, ylabel: str, flexion, conditions):
     fig, axes = plt.subplots(5, 2, figsize=(9, 12), sharex=True)
     for j, (fibre, ax) in enumerate(zip(FIBRE_NAMES, axes.flat, strict=True)):
-        for c, cond in enumerate(conditions):
-            ax.plot(flexion, g[name][c, :, j], color=f"C{c}", lw=1.2, label=cond)
+        for c, (at, cond) in enumerate(lead_curves(read_parameters(g), conditions)):
+            ax.plot(flexion, g[name][(*at, slice(None), j)], color=f"C{c}", lw=1.2, label=cond)
         ax.set_title(fibre, fontsize=9)
         ax.grid(alpha=0.3)
     for ax in axes[:, 0]:
@@ -207,17 +210,18 @@ def plot_passive_flexion_sweep(path: Path, output: Path | None = None) -> list[P
                   base, "fibre_force"),
         ]  # fmt: skip
         fig, axes = plt.subplots(3, 1, figsize=(7, 9), sharex=True)
-        for c, cond in enumerate(conditions):
-            axes[0].plot(flexion, g["contact_magnitude"][c], color=f"C{c}", label=cond)
-            axes[1].plot(flexion, g["contact_point_on_tibia"][c, :, 0] * MM_PER_M,
+        for c, (at, cond) in enumerate(lead_curves(read_parameters(g), conditions)):
+            axes[0].plot(flexion, g["contact_magnitude"][at], color=f"C{c}", label=cond)
+            axes[1].plot(flexion, g["contact_point_on_tibia"][(*at, slice(None), 0)] * MM_PER_M,
                          color=f"C{c}")  # fmt: skip
-            axes[2].plot(flexion, g["tibia_anterior_translation"][c] * MM_PER_M, color=f"C{c}")
+            axes[2].plot(flexion, g["tibia_anterior_translation"][at] * MM_PER_M, color=f"C{c}")
         axes[0].set_ylabel("TF contact force [N]")
         axes[1].set_ylabel("contact point on the tibia, x [mm]")
         axes[2].set_ylabel("anterior tibial translation [mm]")
         axes[2].set_xlabel("knee flexion [deg]")
         axes[0].legend(fontsize=8)
-        axes[0].set_title("passive flexion, one curve per ligament condition")
+        axes[0].set_title("passive flexion, one curve per ligament condition"
+                          + title_suffix(read_parameters(g)))
         for ax in axes:
             ax.grid(alpha=0.3)
         written.append(_save(plt, fig, base, "contact"))
@@ -236,15 +240,16 @@ def plot_laxity_sweep(path: Path, output: Path | None = None) -> list[Path]:
         force = g["force"][:]
         conditions = g["condition"].asstr()[:]
         fig, axes = plt.subplots(2, 1, figsize=(7, 7.5))
-        for c, cond in enumerate(conditions):
-            axes[0].plot(g["translation"][c] * MM_PER_M, force, "-o", ms=3, color=f"C{c}",
+        for c, (at, cond) in enumerate(lead_curves(read_parameters(g), conditions)):
+            axes[0].plot(g["translation"][at] * MM_PER_M, force, "-o", ms=3, color=f"C{c}",
                          label=cond)  # fmt: skip
             for lig, style in (("ACL", "-"), ("PCL", "--")):
-                axes[1].plot(force, _ligament_sum(g["fibre_force"][c], lig), style,
+                axes[1].plot(force, _ligament_sum(g["fibre_force"][at], lig), style,
                              color=f"C{c}", label=f"{lig}, {cond}")  # fmt: skip
         axes[0].set_xlabel("anterior tibial translation [mm]")
         axes[0].set_ylabel("anterior force on the tibia [N]")
-        axes[0].set_title("laxity test, one curve per ligament condition")
+        axes[0].set_title("laxity test, one curve per ligament condition"
+                          + title_suffix(read_parameters(g)))
         axes[1].set_xlabel("anterior force on the tibia [N]")
         axes[1].set_ylabel("ligament force, fibres summed [N]")
         for ax in axes:

@@ -23,6 +23,7 @@ import yaml
 
 from kneesim.errors import KneesimUserError
 from kneesim.output.hdf5 import open_for_reading
+from kneesim.output.sweep_parameters import point_index, point_labels, read_parameters
 from kneesim.parameters import PARAMETER_SETS, parameter_set_path
 
 #: Marks a page as a kneesim report: an existing file is replaced only if it has it.
@@ -118,9 +119,15 @@ def _resonance(f: h5py.File) -> str:
     if "analysis/resonance" in f:
         res = f["analysis/resonance"]
         conditions, models = _strings(f["condition"]), _strings(f["model"])
-        rows = [[c, m, res["peak_frequency"][i, j], res["peak_height"][i, j]]
-                for i, c in enumerate(conditions) for j, m in enumerate(models)]
-        return table(["condition", "model", "peak frequency [Hz]", "relative amplitude [1]"],
+        parameters = read_parameters(f)
+        points = list(enumerate(point_labels(parameters)))
+        rows = [[*([label] if parameters else []), c, m,
+                 res["peak_frequency"][(*point_index(parameters, p), i, j)],
+                 res["peak_height"][(*point_index(parameters, p), i, j)]]
+                for p, label in points for i, c in enumerate(conditions)
+                for j, m in enumerate(models)]  # fmt: skip
+        header = ["condition", "model", "peak frequency [Hz]", "relative amplitude [1]"]
+        return table(["parameters"] * bool(parameters) + header,
                      rows) + "<p>NaN: no interior peak on the frequency grid.</p>"
     if "frequency_response" in f:
         return "".join(table(h, r) for _, h, r in _group_tables(f["frequency_response"]))

@@ -29,6 +29,7 @@ from typing import Any
 
 import h5py
 import numpy as np
+import yaml
 
 from kneesim.config.inputs import check_regular_file
 from kneesim.config.limits import (
@@ -46,6 +47,7 @@ from kneesim.output.quasistatic_sweep_results import (
     PASSIVE_FLEXION_SWEEP_GROUP,
 )
 from kneesim.output.sensitivity_results import DIAGNOSIS_FORMAT, SENSITIVITY_FORMAT
+from kneesim.output.sweep_parameters import PARAMETERS_ATTR
 from kneesim.output.sweep_results import SWEEP_FORMAT
 
 #: The eight bytes every HDF5 file without a user block starts with.
@@ -357,8 +359,8 @@ _SWEEP_LAYOUT = (
     Required("model", "text", 1, MAX_MODELS),
     Required("frequency", "number", 1, MAX_FREQUENCIES),
     Required("fibre", "text", 1),
-    Required("status", "number", 3),
-    Required("relative_amplitude", "number", 3),
+    Required("status", "number", None),  # 3 axes, and one more per swept parameter
+    Required("relative_amplitude", "number", None),
     Required("runs", "group"),
     Required("runs/case", "text", 1, MAX_SWEEP_CASES),
     Required("runs/case_hash", "text", 1, MAX_SWEEP_CASES),
@@ -447,6 +449,25 @@ class _Layout:
                     name != "fibre"):  # fmt: skip
                 self.fail(f"{group.name}/{name} has {obj.shape[0]} rows, {what} has {n}")
 
+    def swept_lengths(self, group: h5py.Group) -> tuple[int, ...]:
+        """Lengths of the swept-parameter scales a sweep group lists (``()``: none)."""
+        text = group.attrs.get(PARAMETERS_ATTR)
+        if text is None:
+            return ()
+        try:
+            keys = yaml.safe_load(text)
+        except (yaml.YAMLError, TypeError, ValueError):
+            keys = None
+        if not isinstance(keys, list) or not all(isinstance(k, str) for k in keys):
+            self.fail(f"attribute {PARAMETERS_ATTR!r} is not a list of keys")
+        lengths = []
+        for key in keys:
+            ds = group.get(key)
+            if not isinstance(ds, h5py.Dataset) or ds.ndim != 1:
+                self.fail(f"the swept parameter {key!r} has no 1-D coordinate")
+            lengths.append(ds.shape[0])
+        return tuple(lengths)
+
     def indices_below(self, ds: h5py.Dataset, n: int) -> None:
         values = ds[()]
         if values.size and (np.min(values) < 0 or np.max(values) >= n):
@@ -530,7 +551,8 @@ def check_layout(f: h5py.File, fmt: str, path: Path) -> None:
         if not 0 <= n_cases <= MAX_SWEEP_CASES:
             check.fail(f"n_cases = {n_cases} is outside 0-{MAX_SWEEP_CASES}")
         check.same_length(f["runs"], n_cases, "n_cases")
-        shape = tuple(found[k].shape[0] for k in ("condition", "model", "frequency"))
+        shape = (*check.swept_lengths(f),
+                 *(found[k].shape[0] for k in ("condition", "model", "frequency")))
         for name in ("status", "relative_amplitude"):
             if found[name].shape != shape:
                 check.fail(f"{name!r} has shape {found[name].shape}, the coordinates {shape}")

@@ -145,11 +145,11 @@ def lead_curves(parameters: tuple[SweptParameter, ...],
 
 
 def title_suffix(parameters: tuple[SweptParameter, ...]) -> str:
-    """``; swept: key (a, b unit)`` for a figure title ("" without swept keys)."""
+    """A second title line ``swept: key (a, b unit)`` ("" without swept keys)."""
     if not parameters:
         return ""
     parts = []
     for p in parameters:
         unit = "" if p.units in (DIMENSIONLESS, "") else f" {p.units}"
         parts.append(f"{p.key} ({', '.join(value_text(v) for v in p.values)}{unit})")
-    return "; swept: " + ", ".join(parts)
+    return "\nswept: " + ", ".join(parts)

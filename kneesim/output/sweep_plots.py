@@ -2,7 +2,8 @@
 
 Read from the file only (never from live solver objects). One line per condition and
 ligament model: a colour per condition, solid for viscoelastic and dashed for elastic
-ligaments, as the thesis contrasts them.
+ligaments, as the thesis contrasts them. A sweep over parameters draws one line per value
+too (a colour per condition and value, labelled ``KEY=value unit``).
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from kneesim.output.plots import (
     response_curve,
     steadiness,
 )
+from kneesim.output.sweep_parameters import title_suffix
 from kneesim.output.sweep_results import open_sweep, read_sweep
 
 LINESTYLE = {"viscoelastic": "-", "elastic": "--"}
@@ -28,12 +30,13 @@ MAX_CURVES_PER_FIGURE = 6
 MAX_CONDITIONS_IN_TITLE = 3
 
 
-def _peaks(data, c: int, m: int) -> tuple[tuple[float, float], ...] | None:
-    """The interior peaks the sweep's analysis stored for a condition and model."""
+def _peaks(data, at: tuple[int, ...], m: int) -> tuple[tuple[float, float], ...] | None:
+    """The interior peaks the sweep's analysis stored for a condition (``at``: its index
+    into the leading axes, swept parameters first) and model."""
     if "peaks_frequency" not in data.peaks:
         return None
-    f, h = data.peaks["peaks_frequency"][c, m], data.peaks["peaks_height"][c, m]
-    edge = data.peaks["peaks_at_edge"][c, m].astype(bool)
+    f, h = data.peaks["peaks_frequency"][(*at, m)], data.peaks["peaks_height"][(*at, m)]
+    edge = data.peaks["peaks_at_edge"][(*at, m)].astype(bool)
     return tuple((float(a), float(b)) for a, b, e in zip(f, h, edge, strict=True)
                  if np.isfinite(a) and not e)  # fmt: skip
 
@@ -43,14 +46,20 @@ def frequency_response_curves(path: Path, models: tuple[str, ...] | None = None)
     style per ligament model, unsettled points and the analysis's peaks marked."""
     data = read_sweep(path)
     curves = []
-    for c, cond in enumerate(data.conditions):
-        for m, model in enumerate(data.models):
-            if models is not None and model not in models:
-                continue
-            curves.append(response_curve(
-                f"{cond} ({model})", data.frequencies_hz, data.grid["relative_amplitude"][c, m],
-                f"C{c % 10}", LINESTYLE.get(model, ":"),
-                steady=data.grid["steady_state_reached"][c, m], peaks=_peaks(data, c, m)))
+    colour = 0
+    for point, swept in data.points():
+        for c, cond in enumerate(data.conditions):
+            at = (*point, c)
+            for m, model in enumerate(data.models):
+                if models is not None and model not in models:
+                    continue
+                label = f"{cond} ({model})" + (f", {swept}" if swept else "")
+                curves.append(response_curve(
+                    label, data.frequencies_hz, data.grid["relative_amplitude"][(*at, m)],
+                    f"C{colour % 10}", LINESTYLE.get(model, ":"),
+                    steady=data.grid["steady_state_reached"][(*at, m)],
+                    peaks=_peaks(data, at, m)))
+            colour += 1
     return curves, data
 
 
@@ -79,7 +88,8 @@ def plot_sweep(path: Path, output: Path | None = None) -> list[Path]:
     steady = data.grid["steady_state_reached"]
     done = data.grid["status"] == 1
     title = (f"nervous leg sweep: {conditions}; {' and '.join(data.models)} ligaments; "
-             f"{int(steady[done].sum())} of {int(done.sum())} cases steady")  # fmt: skip
+             f"{int(steady[done].sum())} of {int(done.sum())} cases steady"
+             f"{title_suffix(data.parameters)}")  # fmt: skip
     written = [plot_frequency_response(curves, title, base)]
     if len(curves) > MAX_CURVES_PER_FIGURE and len(data.models) > 1:
         for model in data.models:
@@ -94,7 +104,8 @@ def plot_sweep(path: Path, output: Path | None = None) -> list[Path]:
             title = (f"nervous leg: {g.attrs['condition']}, {g.attrs['model']} ligaments, "
                      f"{g.attrs['frequency_hz']:g} Hz, ankle amplitude "
                      f"{g.attrs['amplitude_m'] * MM_PER_M:.3g} mm, "
-                     f"{steadiness(bool(g.attrs['steady_state_reached']))}")  # fmt: skip
+                     f"{steadiness(bool(g.attrs['steady_state_reached']))}"
+                     + (f", {g.attrs['parameters']}" if "parameters" in g.attrs else ""))
             out = base.with_name(f"{base.stem}_{case_id}{base.suffix}")
             written.append(plot_time_response(history, title, out))
     return written

@@ -15,6 +15,10 @@ knee-flexion grid; passive flexion: its flexion angles; laxity: its force steps)
 exercise with one ligament law (``sweep_models``, e.g. the quasi-static exercises, which
 use the elastic law) runs only those of ``sweep.models``: the viscoelastic model of the
 default ``both`` is left out, and a grid with none of them is a user error.
+
+A sweep over parameters (``sweep.parameters``) runs the grid at every point of the swept
+values, each point on its own knee and with its own exercise settings
+(:func:`kneesim.study.grid.parameter_points`); the file gains one dimension per swept key.
 """
 
 from __future__ import annotations
@@ -45,7 +49,14 @@ from kneesim.output.case_sweep_results import (
 )
 from kneesim.output.hdf5 import has_format
 from kneesim.output.provenance import provenance
-from kneesim.study.grid import resolved_conditions
+from kneesim.output.sweep_parameters import SweptParameter, point_label
+from kneesim.study.grid import (
+    parameter_points,
+    point_hash_values,
+    point_knee,
+    resolved_conditions,
+    swept_parameters,
+)
 from kneesim.study.hashing import case_hash, knee_fingerprint, strengths_hash
 from kneesim.study.running import POLL_INTERVAL_S, ExecutionSettings, SweepReporter, SweepSummary
 from kneesim.study.schema import SweepScenario
@@ -61,6 +72,7 @@ class SweepCase:
     condition_index: int
     model_index: int
     label: str
+    point: int = 0
 
 
 @dataclass(frozen=True)
@@ -75,6 +87,12 @@ class CaseGrid:
     models: tuple[str, ...]
     options: dict[str, SolverOptions]  # per ligament model
     cases: tuple[SweepCase, ...]
+    parameters: tuple[SweptParameter, ...] = ()
+    knees: dict[str, KneeModel] | None = None
+
+    def executor_knees(self) -> KneeModel | dict[str, KneeModel]:
+        """What the executor holds: the knee, or every parameter point's knee by name."""
+        return self.knees if self.parameters else self.knee
 
 
 def sweep_models(exercise: Exercise, scenario: SweepScenario, source: str) -> tuple[str, ...]:
@@ -92,39 +110,54 @@ def sweep_models(exercise: Exercise, scenario: SweepScenario, source: str) -> tu
 
 
 def case_grid(scenario: SweepScenario, source: str) -> CaseGrid:
-    """Conditions x models of a case-by-case sweep (builds the knee once)."""
-    base = scenario.base_scenario()
-    exercise = get_exercise(base.exercise, source)
-    knee, parameters_yaml = build_knee(base, Path(source))
-    settings = exercise.settings(base, source)
-    exercise.check_knee(knee, source)
-    fingerprint = knee_fingerprint(knee, parameters_yaml)
+    """Conditions x models of a case-by-case sweep (builds the knee once, or once per
+    parameter point)."""
+    exercise = get_exercise(scenario.exercise, source)
     models = sweep_models(exercise, scenario, source)
-    options = {model: solver_options(base, model) for model in models}
-    labels, strengths_of, cases = [], [], []
-    for c, spec in enumerate(resolved_conditions(scenario, source)):
-        strengths = tuple(float(s) for s in resolve_strengths(dict(spec.deficiencies), source))
-        labels.append(spec.label)
-        strengths_of.append(strengths)
-        digest = strengths_hash(fingerprint, strengths)
-        for m, model in enumerate(models):
-            index = len(cases)
-            # whole runs are stored, hence save_histories=True in the hash
-            task = ExerciseTask(
-                exercise=scenario.exercise, index=index,
-                hash=case_hash(digest, model, settings, options[model], True),
-                strengths=strengths, viscoelastic=model == "viscoelastic", settings=settings,
-                options=options[model],
-            )  # fmt: skip
-            cases.append(SweepCase(task, f"case_{index:04d}", c, m, f"{spec.label}, {model}"))
-    return CaseGrid(exercise, knee, parameters_yaml, tuple(labels), np.array(strengths_of), models,
-                         options, tuple(cases))  # fmt: skip
+    parameters = swept_parameters(scenario)
+    specs = resolved_conditions(scenario, source)
+    strengths_of = [tuple(float(s) for s in resolve_strengths(dict(spec.deficiencies), source))
+                    for spec in specs]  # fmt: skip
+    cases: list[SweepCase] = []
+    knees: dict[str, KneeModel] = {}
+    first = None
+    for point in parameter_points(scenario, source):
+        base = point.scenario.base_scenario()
+        knee, parameters_yaml = (point_knee(scenario, point, source) if parameters
+                                 else build_knee(base, Path(source)))  # fmt: skip
+        settings = exercise.settings(base, source)
+        exercise.check_knee(knee, source)
+        fingerprint = knee_fingerprint(knee, parameters_yaml)
+        options = {model: solver_options(base, model) for model in models}
+        knee_key = f"point_{point.index}" if parameters else ""
+        knees[knee_key] = knee
+        first = first or (knee, parameters_yaml, options)
+        swept = point_hash_values(parameters, point.index)
+        suffix = f", {point_label(parameters, point.index)}" if parameters else ""
+        for c, spec in enumerate(specs):
+            digest = strengths_hash(fingerprint, strengths_of[c], swept)
+            for m, model in enumerate(models):
+                index = len(cases)
+                # whole runs are stored, hence save_histories=True in the hash
+                task = ExerciseTask(
+                    exercise=scenario.exercise, index=index,
+                    hash=case_hash(digest, model, settings, options[model], True),
+                    strengths=strengths_of[c], viscoelastic=model == "viscoelastic",
+                    settings=settings, options=options[model], knee=knee_key,
+                )  # fmt: skip
+                cases.append(SweepCase(task, f"case_{index:04d}", c, m,
+                                       f"{spec.label}, {model}{suffix}", point.index))
+    knee, parameters_yaml, options = first
+    return CaseGrid(exercise, knee, parameters_yaml, tuple(s.label for s in specs),
+                    np.array(strengths_of), models, options, tuple(cases), parameters,
+                    knees)  # fmt: skip
 
 
 def case_grid_shape(scenario: SweepScenario, source: str) -> tuple[str, int]:
     """``kneesim validate``'s description of the grid, and its number of cases."""
     grid = case_grid(scenario, source)
-    return f"{len(grid.labels)} conditions x {len(grid.models)} models", len(grid.cases)
+    swept = "".join(f"{len(p.values)} values of {p.key} x " for p in grid.parameters)
+    return f"{swept}{len(grid.labels)} conditions x {len(grid.models)} models", len(grid.cases)
 
 
 def _header(scenario: SweepScenario, grid: CaseGrid) -> dict:
@@ -156,7 +189,7 @@ def run_case_sweep(scenario: SweepScenario, source: Path | str, output: Path | N
     previous = previous_cases(out, layout) if resume else None
     finished = finished_hashes(previous, layout) if previous is not None else {}
     reused = [(c.case_id, finished[c.task.hash]) for c in cases if c.task.hash in finished]
-    executor = execution.make_executor(grid.knee, scenario.sweep.execution)
+    executor = execution.make_executor(grid.executor_knees(), scenario.sweep.execution)
     by_index = {case.task.index: case for case in cases}
     done, failed, status, created = len(reused), 0, "interrupted", False
     summary = SweepSummary(output=out, n_cases=len(cases), n_reused=len(reused),
@@ -166,7 +199,8 @@ def run_case_sweep(scenario: SweepScenario, source: Path | str, output: Path | N
         create_case_sweep_file(out, layout, _header(scenario, grid), grid.labels,
                                grid.strengths, grid.models,
                                [(c.case_id, c.task.hash, c.condition_index, c.model_index)
-                                for c in cases])  # fmt: skip
+                                for c in cases], grid.parameters,
+                               [c.point for c in cases])  # fmt: skip
         created = True
         if previous is not None:
             copy_finished_cases(out, layout, previous, reused)

@@ -106,32 +106,39 @@ def _freq(f: float) -> str:
 def _sweep_values(path: Path) -> dict[tuple[str, Key], float | str]:
     data = read_sweep(path)
     out: dict[tuple[str, Key], float | str] = {}
-    for c, cond in enumerate(data.conditions):
-        for m, model in enumerate(data.models):
-            for k, f in enumerate(data.frequencies_hz):
-                key = (cond, model, _freq(f))
-                for name in SWEEP_GRID:
-                    out[(name, key)] = float(data.grid[name][c, m, k])
-                out[("status", key)] = STATUS_NAMES[int(data.grid["status"][c, m, k])]
-            if data.peaks:
-                for name in ("peak_frequency", "peak_height"):
-                    out[(name, (cond, model))] = float(data.peaks[name][c, m])
-            if data.modes:
-                _add_modes(out, data, c, m, (cond, model))
+    for point, swept in data.points():  # one point, ((), ""), without swept parameters
+        lead = (swept,) if swept else ()
+        for c, cond in enumerate(data.conditions):
+            for m, model in enumerate(data.models):
+                at = (*point, c, m)
+                for k, f in enumerate(data.frequencies_hz):
+                    key = (*lead, cond, model, _freq(f))
+                    for name in SWEEP_GRID:
+                        out[(name, key)] = float(data.grid[name][(*at, k)])
+                    out[("status", key)] = STATUS_NAMES[int(data.grid["status"][(*at, k)])]
+                if data.peaks:
+                    for name in ("peak_frequency", "peak_height"):
+                        out[(name, (*lead, cond, model))] = float(data.peaks[name][at])
+                if data.modes:
+                    _add_modes(out, data, at, (*lead, cond, model))
     runs = data.runs
+    labels = [label for _, label in data.points()]
     for i in range(len(runs["case"])):
-        key = (str(runs["condition"][i]), str(runs["model"][i]), _freq(runs["frequency"][i]))
+        lead = (labels[int(runs["parameter_point"][i])],) if data.parameters else ()
+        key = (*lead, str(runs["condition"][i]), str(runs["model"][i]),
+               _freq(runs["frequency"][i]))  # fmt: skip
         for j, fibre in enumerate(FIBRE_NAMES):
             out[("peak_fibre_force", (*key, fibre))] = float(runs["peak_fibre_force"][i, j])
     return out
 
 
-def _add_modes(out: dict, data, c: int, m: int, key: Key) -> None:
+def _add_modes(out: dict, data, at: tuple[int, ...], key: Key) -> None:
+    """The modes of one (swept parameters,) condition and model (``at``: its index)."""
     lins = [str(x) for x in data.modes["linearisation"]]
     li = lins.index(data.linearisation) if data.linearisation in lins else 0
     for j in range(data.modes["natural_frequency"].shape[-1]):
         for name in ("natural_frequency", "damping_ratio"):
-            out[(f"mode_{name}", (*key, f"mode {j}"))] = float(data.modes[name][c, m, li, j])
+            out[(f"mode_{name}", (*key, f"mode {j}"))] = float(data.modes[name][(*at, li, j)])
 
 
 def _single_run_values(f: h5py.File) -> dict[tuple[str, Key], float | str]:

@@ -93,7 +93,8 @@ def check_sweep_output(scenario, source: str, output: Path | None, resume: bool,
     kind = sweep_format(scenario.exercise, source)
     layout = get_exercise(scenario.exercise, source).sweep_layout
     source_path = Path(source) if source and Path(source).is_file() else None
-    inputs = run_input_files(scenario.base_scenario(), source_path)
+    inputs = [file for sc in _point_scenarios(scenario, source)
+              for file in run_input_files(sc.base_scenario(), source_path)]  # fmt: skip
     key = _output_key(output)
     if resume and out.exists():
         check_output(out, kind, inputs, force=False, key=key)
@@ -110,11 +111,23 @@ def sweep_format(exercise: str, source: str) -> str:
     return SWEEP_FORMAT if layout is None else layout.format
 
 
+def _point_scenarios(scenario, source: str) -> list:
+    """The sweep scenario of every parameter point (the scenario itself without swept
+    parameters)."""
+    from kneesim.study.grid import parameter_points
+
+    return [point.scenario for point in parameter_points(scenario, source)]
+
+
 def check_sweep_work(scenario, source: str, force: bool = False) -> None:
-    """A sweep's work estimate: every condition (and the reference) under every model."""
+    """A sweep's work estimate: every condition (and the reference) under every model, at
+    every parameter point (the largest point's estimate times the number of points)."""
     n_runs = (len(scenario.sweep.conditions) + int(scenario.sweep.reference)) * len(
         scenario.sweep.models)
-    check_work(estimate_work(scenario.base_scenario(), max(n_runs, 1)), source, force)
+    points = _point_scenarios(scenario, source)
+    estimates = [estimate_work(sc.base_scenario(), max(n_runs, 1) * len(points))
+                 for sc in points]  # fmt: skip
+    check_work(max(estimates, key=lambda e: e.steps), source, force)
 
 
 def _check_resumable(path: Path, layout) -> None:
