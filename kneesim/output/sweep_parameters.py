@@ -8,7 +8,9 @@ gain these dimensions first, in the order the keys were given, so
 :data:`PARAMETERS_ATTR` (YAML). A sweep without swept parameters has none of this.
 
 Points of the parameter grid are numbered in C order over the keys (the last key varies
-fastest); :func:`point_index` turns a point number into the index of the grid arrays.
+fastest); :func:`point_index` turns a point number into the index of the grid arrays. The
+run table holds each case's point (``parameter_point``) and value of every key
+(``swept_<key>``).
 """
 
 from __future__ import annotations
@@ -26,6 +28,9 @@ from kneesim.output.hdf5 import string_array, write_dims, write_scale
 PARAMETERS_ATTR = "swept_parameters"
 #: Units attribute of a dimensionless quantity (and of text coordinates).
 DIMENSIONLESS = "1"
+#: Prefix of a run-table column holding each case's value of a swept key: the key itself
+#: names the dimension, which a tree reader (xarray's DataTree) gives every child group.
+RUN_COLUMN_PREFIX = "swept_"
 
 
 @dataclass(frozen=True)
@@ -114,7 +119,8 @@ def write_parameter_columns(runs: h5py.Group, parameters: tuple[SweptParameter, 
     for j, p in enumerate(parameters):
         values = p.scale_values()
         column = values[[point_index(parameters, int(k))[j] for k in points]]
-        write_dims(runs, p.key, column, p.units, (case_dim,), f"swept {p.key}")
+        write_dims(runs, RUN_COLUMN_PREFIX + p.key, column, p.units, (case_dim,),
+                   f"the case's {p.key}")  # fmt: skip
 
 
 def read_parameters(group: h5py.Group) -> tuple[SweptParameter, ...]:
