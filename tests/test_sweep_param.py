@@ -83,7 +83,8 @@ def kneesim_here(*args, cwd: Path | None = None):
     if cwd is not None:
         os.chdir(cwd)
     try:
-        result = runner.invoke(app, [str(a) for a in args])
+        result = runner.invoke(app, [str(a) for a in args],
+                               env={"COLUMNS": str(WIDE_TERMINAL_COLUMNS)})  # fmt: skip
     finally:
         os.chdir(old)
     return subprocess.CompletedProcess(args, result.exit_code, result.stdout, result.stderr)
@@ -115,6 +116,16 @@ def test_malformed_options_name_the_option(text):
     with pytest.raises(KneesimUserError) as err:
         parse_sweep_parameter(text)
     assert err.value.key == "--sweep-param"
+
+
+def test_numbers_in_a_file_are_numbers():
+    """YAML 1.1 reads ``1e8`` as text; swept values read it as ``--set`` does."""
+    from kneesim.config.inputs import parse_yaml
+
+    data = parse_yaml(f"sweep: {{parameters: {{{STIFFNESS}: [6e7, 1.2e+8], parameters.set: "
+                      "[lenhart2015]}}", "f.yaml")  # fmt: skip
+    swept = sweep_from_mapping(data, "f.yaml").sweep.parameters
+    assert swept == {STIFFNESS: [6e7, 1.2e8], "parameters.set": ["lenhart2015"]}
 
 
 def test_a_key_swept_twice_is_refused():
@@ -247,14 +258,14 @@ def test_a_plain_sweep_keeps_its_hashes():
 
 @pytest.fixture(scope="module")
 def flexion_sweeps(tmp_path_factory):
-    """``kneesim sweep --sweep-param ACLant stiffness=2000,8000`` and the plain sweep with
-    ``--set`` of the second value, both through the command line."""
+    """``kneesim sweep --sweep-param`` of the contact stiffness (two values) and the plain
+    sweep with ``--set`` of the second value, both through the command line."""
     tmp = tmp_path_factory.mktemp("sweep_param")
     scenario = tmp / "pf.yaml"
     scenario.write_text(PASSIVE_FLEXION.format(output=tmp / "pf.h5", extra=""))
     swept = kneesim_cli("sweep", "--scenario", scenario, "--sweep-param",
-                        f"{ACL_STIFFNESS}=2000,8000", "-o", tmp / "swept.h5")  # fmt: skip
-    plain = kneesim_cli("sweep", "--scenario", scenario, "--set", f"{ACL_STIFFNESS}=8000",
+                        f"{STIFFNESS}=4e7,8e7", "-o", tmp / "swept.h5")  # fmt: skip
+    plain = kneesim_cli("sweep", "--scenario", scenario, "--set", f"{STIFFNESS}=8e7",
                         "-o", tmp / "plain.h5")  # fmt: skip
     assert swept.returncode == 0, swept.stderr
     assert plain.returncode == 0, plain.stderr
@@ -263,26 +274,26 @@ def flexion_sweeps(tmp_path_factory):
 
 def test_the_file_records_the_dimension_and_xarray_selects_it(flexion_sweeps):
     _, swept, plain, proc = flexion_sweeps
-    assert "parameters" in proc.stdout  # the summary table's column
+    assert f"{STIFFNESS}=4e+07 N/m^2" in proc.stdout  # the summary table's column
     tree = kneesim.open_result(swept)
     ds = tree[PASSIVE_FLEXION_SWEEP_GROUP].ds
-    assert ds["fibre_force"].dims == (ACL_STIFFNESS, "condition", "flexion", "fibre")
-    assert ds[ACL_STIFFNESS].attrs["units"] == "N/strain"
-    np.testing.assert_array_equal(ds[ACL_STIFFNESS].values, [2000, 8000])
+    assert ds["fibre_force"].dims == (STIFFNESS, "condition", "flexion", "fibre")
+    assert ds[STIFFNESS].attrs["units"] == "N/m^2"
+    np.testing.assert_array_equal(ds[STIFFNESS].values, [4e7, 8e7])
     runs = tree[f"{PASSIVE_FLEXION_SWEEP_GROUP}/runs"].ds
-    np.testing.assert_array_equal(runs[f"swept_{ACL_STIFFNESS}"].values,
-                                  [2000, 2000, 8000, 8000])  # fmt: skip
+    np.testing.assert_array_equal(runs[f"swept_{STIFFNESS}"].values, [4e7, 4e7, 8e7, 8e7])
     assert len(set(runs["hash"].values)) == 4
-    # the value 8000 of the sweep is the plain sweep run with --set 8000, bit for bit
+    # the value 8e7 of the sweep is the plain sweep run with --set 8e7, bit for bit
     reference = kneesim.open_result(plain)[PASSIVE_FLEXION_SWEEP_GROUP].ds
     assert reference["fibre_force"].dims == ("condition", "flexion", "fibre")
-    selected = ds["fibre_force"].sel({ACL_STIFFNESS: 8000})
-    np.testing.assert_array_equal(selected.values, reference["fibre_force"].values)
-    # the intact knee's ACL force depends on the value, the ACL-torn knee's does not
-    acl = ds["fibre_force"].sel(fibre="ACLant")
-    intact, torn = acl.sel(condition="intact"), acl.sel(condition="ACL torn")
-    assert not np.allclose(intact.sel({ACL_STIFFNESS: 2000}), intact.sel({ACL_STIFFNESS: 8000}))
-    np.testing.assert_array_equal(torn.sel({ACL_STIFFNESS: 2000}), 0.0)
+    for name in ("fibre_force", "tibia_position", "contact_magnitude"):
+        np.testing.assert_array_equal(ds[name].sel({STIFFNESS: 8e7}).values,
+                                      reference[name].values)  # fmt: skip
+    # each value its own knee: a stiffer contact moves the tibia; a torn ACL carries nothing
+    tibia = ds["tibia_position"].sel(condition="intact")
+    assert not np.array_equal(tibia.sel({STIFFNESS: 4e7}), tibia.sel({STIFFNESS: 8e7}))
+    torn = ds["fibre_force"].sel(condition="ACL torn", fibre=["ACLant", "ACLpos"])
+    np.testing.assert_array_equal(torn, 0.0)
 
 
 def test_a_plain_sweep_has_no_swept_layout(flexion_sweeps):
@@ -313,7 +324,7 @@ def test_plot_compare_and_report_read_it(flexion_sweeps):
     assert proc.returncode == 0, proc.stderr
     parser = _Tables()
     parser.feed((tmp / "swept.html").read_text())
-    assert ACL_STIFFNESS in parser.cells  # the coordinate is listed among the contents
+    assert STIFFNESS in parser.cells  # the coordinate is listed among the contents
 
 
 def test_compare_tells_the_values_apart(flexion_sweeps, tmp_path):
@@ -323,9 +334,10 @@ def test_compare_tells_the_values_apart(flexion_sweeps, tmp_path):
     other.write_bytes(swept.read_bytes())
     with h5py.File(other, "r+") as f:
         force = f[f"{PASSIVE_FLEXION_SWEEP_GROUP}/fibre_force"]
-        force[1, 0, 1, 0] = force[1, 0, 1, 0] + 1.0  # value 8000, intact, 30 deg, ACLant
+        force[1, 0, 1, 0] = force[1, 0, 1, 0] + 1.0  # value 8e7, intact, 30 deg, ACLant
     proc = kneesim_here("compare", other, swept)
-    assert proc.returncode == 1 and f"{ACL_STIFFNESS}=8000" in proc.stdout, proc.stdout
+    assert proc.returncode == 1, proc.stdout
+    assert f"{STIFFNESS}=8e+07 N/m^2, intact, 30 deg, ACLant" in proc.stdout
     assert "1 beyond tolerance" in proc.stdout
 
 

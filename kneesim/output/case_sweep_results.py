@@ -250,7 +250,7 @@ def copy_finished_cases(path: Path, layout: CaseSweepLayout, previous: h5py.File
         new_ids = list(runs["case_id"].asstr()[:])
         for case_id, old_row in reused:
             old_id = old_runs["case_id"].asstr()[old_row]
-            previous.copy(old["cases"][old_id], group["cases"], name=case_id)
+            _copy_case(old["cases"][old_id], group["cases"], case_id)
             row = new_ids.index(case_id)
             for name in layout.row_fields():
                 runs[name][row] = old_runs[name][old_row]
@@ -273,6 +273,45 @@ def row_parameters(g: h5py.Group, row: int) -> str:
     if not parameters:
         return ""
     return point_label(parameters, int(g["runs/parameter_point"][row]))
+
+
+#: HDF5 dimension-scale attributes holding object references (valid in their own file).
+_SCALE_REFERENCE_ATTRS = ("DIMENSION_LIST", "REFERENCE_LIST")
+
+
+def _copy_case(source: h5py.Group, parent: h5py.Group, name: str) -> None:
+    """Copy a case group of an earlier file under ``parent`` as ``name``, its datasets
+    attached again to the dimension scales of this file.
+
+    A copy keeps the object references of the dimension-scale attributes as they were in
+    the earlier file, where they may point elsewhere (a case's ``fibre`` axis hangs on the
+    sweep group's scale); each axis is re-attached to the scale of the same path here (a
+    scale inside the case: its copy).
+    """
+    source.file.copy(source, parent, name=name)
+    target = parent[name]
+    axes: list[tuple[str, int, str]] = []
+
+    def collect(rel: str, obj) -> None:
+        if isinstance(obj, h5py.Dataset) and "DIMENSION_LIST" in obj.attrs:
+            for axis, dim in enumerate(obj.dims):
+                if len(dim):
+                    scale = dim[0].name
+                    inside = scale == source.name or scale.startswith(source.name + "/")
+                    where = target.name + scale[len(source.name):] if inside else scale
+                    axes.append((rel, axis, where))
+
+    source.visititems(collect)
+
+    def strip(_rel: str, obj) -> None:
+        if isinstance(obj, h5py.Dataset):
+            for attr in _SCALE_REFERENCE_ATTRS:
+                if attr in obj.attrs:
+                    del obj.attrs[attr]
+
+    target.visititems(strip)
+    for rel, axis, where in axes:
+        target[rel].dims[axis].attach_scale(parent.file[where])
 
 
 def finish_case_sweep_file(path: Path, layout: CaseSweepLayout, status: str,

@@ -191,6 +191,17 @@ def unswept_reason(key: str) -> str | None:
     return None
 
 
+def _swept_values(value: Any) -> Any:
+    """The values of ``sweep.parameters`` with numbers written as text (``1e8``, which
+    YAML 1.1 reads as a string) read as numbers, as ``--set`` reads them."""
+    from kneesim.config.settings import parse_value
+
+    if not isinstance(value, dict):
+        return value
+    return {key: [parse_value(v) if isinstance(v, str) else v for v in values]
+            if isinstance(values, list) else values for key, values in value.items()}
+
+
 def _value_identity(value: SweptValue) -> tuple[str, object]:
     """Equal for values that would be one coordinate value (1 and 1.0 are the same)."""
     if isinstance(value, bool):
@@ -245,7 +256,7 @@ class SweepSpec(_Strict):
     )  # fmt: skip
     execution: Execution = Field(default_factory=Execution)
     analysis: Analysis = Field(default_factory=Analysis)
-    parameters: Annotated[dict[str, list[SweptValue]],
+    parameters: Annotated[dict[str, list[SweptValue]], BeforeValidator(_swept_values),
                           WithJsonSchema(SWEEP_PARAMETERS_JSON_SCHEMA)] = Field(
         default_factory=dict, description="swept keys: any dotted key --set accepts (a "
         "scenario key or a parameter of the knee) -> its values; several keys give their "

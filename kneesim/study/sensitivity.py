@@ -143,6 +143,10 @@ def study_from_mapping(raw: dict[str, Any], source: str) -> SensitivityStudy:
     if sweep.exercise != "nervous_leg":
         raise KneesimUserError("a sensitivity study runs the nervous-leg test; set exercise: "
                                "nervous_leg", source=source, key="exercise")  # fmt: skip
+    if sweep.sweep.parameters:
+        raise KneesimUserError("a sensitivity study draws its parameters from the "
+                               "uncertainty file; remove sweep.parameters", source=source,
+                               key="sweep.parameters")  # fmt: skip
     return SensitivityStudy(sweep, spec, raw)
 
 
