@@ -296,6 +296,21 @@ def test_the_file_records_the_dimension_and_xarray_selects_it(flexion_sweeps):
     np.testing.assert_array_equal(torn, 0.0)
 
 
+def test_worker_processes_hold_every_knee_and_match_serial(flexion_sweeps, tmp_path):
+    """Two local worker processes, each holding both points' knees: bit-for-bit the serial
+    file."""
+    from kneesim.study.compare import compare_files
+
+    tmp, swept, _, _ = flexion_sweeps
+    scenario, _ = load_sweep_scenario(tmp / "pf.yaml")
+    sc = with_overrides(scenario, str(tmp / "pf.yaml"), sweep_parameters={STIFFNESS: [4e7, 8e7]})
+    summary = run_sweep(sc, tmp / "pf.yaml", tmp_path / "parallel.h5",
+                        execution=ExecutionSettings(workers=2))  # fmt: skip
+    assert not summary.failed and summary.executor == "2 local worker processes"
+    result = compare_files(tmp_path / "parallel.h5", swept, 0.0, 0.0)
+    assert result.equal and result.n_compared > 0
+
+
 def test_a_plain_sweep_has_no_swept_layout(flexion_sweeps):
     _, _, plain, _ = flexion_sweeps
     with h5py.File(plain, "r") as f:

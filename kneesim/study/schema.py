@@ -525,16 +525,23 @@ def with_overrides(
         data.pop(key, None)
     if settings:
         data = apply_settings(data, settings, SweepScenario.model_fields, source)
-    if sweep_parameters:
-        merged = {**data["sweep"].get("parameters", {}), **sweep_parameters}
+    return _with_swept(data, sweep_parameters or {}, source)
+
+
+def _with_swept(data: dict[str, Any], swept: dict[str, list[Any]],
+                source: str) -> SweepScenario:  # fmt: skip
+    """The sweep mapping validated, with the command line's swept keys added to (or
+    replacing the same keys of) ``sweep.parameters``; errors name ``--sweep-param``."""
+    if swept:
+        merged = {**data["sweep"].get("parameters", {}), **swept}
         try:
             check_swept_parameters(merged)
         except ValueError as exc:
             raise KneesimUserError(str(exc), source=source, key="--sweep-param") from None
         data["sweep"]["parameters"] = merged
     out = sweep_from_mapping(data, source)
-    if sweep_parameters:
-        out.sweep._command_line_keys = frozenset(sweep_parameters)  # noqa: SLF001
+    if swept:
+        out.sweep._command_line_keys = frozenset(swept)  # noqa: SLF001
     return out
 
 
