@@ -31,6 +31,8 @@ import math
 import os
 import resource
 import signal
+import sys
+import time
 from collections import Counter
 from contextlib import contextmanager
 from pathlib import Path
@@ -46,6 +48,7 @@ from typer.testing import CliRunner
 from kneesim.cli import app
 from kneesim.errors import MAX_MESSAGE_CHARS
 from kneesim.parameters import DEFAULT_SET_NAME, data_path, parameter_set_path
+from kneesim.study.interrupts import COMPILE_POLL_S, numba_compile_time
 
 pytestmark = pytest.mark.slow
 
@@ -70,7 +73,18 @@ class Hang(Exception):
 
 @contextmanager
 def time_limit(seconds: float):
+    """Raise :class:`Hang` once the body has run ``seconds``, not counting the time numba
+    spends compiling (a cold cache on a busy machine takes minutes), and never while numba
+    compiles: an exception inside the compiler leaves the kernel unusable afterwards."""
+    start = time.perf_counter()
+    compiled_at_start, _ = numba_compile_time()
+
     def on_alarm(signum, frame):
+        compiled_s, compiling = numba_compile_time()
+        used = time.perf_counter() - start - (compiled_s - compiled_at_start)
+        if compiling or used < seconds:
+            signal.setitimer(signal.ITIMER_REAL, COMPILE_POLL_S if compiling else seconds - used)
+            return
         raise Hang(f"no outcome within {seconds:g} s")
 
     previous = signal.signal(signal.SIGALRM, on_alarm)
@@ -337,6 +351,19 @@ def report():
     if os.environ.get("KNEESIM_FUZZ_REPORT"):
         write_report(os.environ["KNEESIM_FUZZ_REPORT"])
     assert _rss_growth_mb() < MAX_RSS_GROWTH_MB
+
+
+def test_the_hang_guard_waits_for_numba_and_then_fires(monkeypatch):
+    """Time in numba's compiler (a cold cache) is not a hang; time after it is."""
+    limit_s = 0.2
+    compiling = {"now": True, "spent_s": 0.0}
+    monkeypatch.setattr(sys.modules[__name__], "numba_compile_time",
+                        lambda: (compiling["spent_s"], compiling["now"]))  # fmt: skip
+    with time_limit(limit_s):
+        time.sleep(3 * limit_s)  # "compiling" all along: no Hang
+        compiling.update(now=False, spent_s=3 * limit_s)
+    with pytest.raises(Hang), time_limit(limit_s):
+        time.sleep(10 * limit_s)
 
 
 def test_fuzzed_documents_through_validate(files, tmp_path_factory):

@@ -350,7 +350,7 @@ def test_compare_tells_the_values_apart(flexion_sweeps, tmp_path):
     with h5py.File(other, "r+") as f:
         force = f[f"{PASSIVE_FLEXION_SWEEP_GROUP}/fibre_force"]
         force[1, 0, 1, 0] = force[1, 0, 1, 0] + 1.0  # value 8e7, intact, 30 deg, ACLant
-    proc = kneesim_here("compare", other, swept)
+    proc = kneesim_cli("compare", other, swept)  # a fresh console: the table at full width
     assert proc.returncode == 1, proc.stdout
     assert f"{STIFFNESS}=8e+07 N/m^2, intact, 30 deg, ACLant" in proc.stdout
     assert "1 beyond tolerance" in proc.stdout

@@ -206,6 +206,12 @@ _COMPILE_CLOCK = _CompileClock()
 numba_event.register("numba:compiler_lock", _COMPILE_CLOCK)
 
 
+def numba_compile_time() -> tuple[float, bool]:
+    """Seconds this process has spent in numba's compiler so far, and whether it is in it
+    now (for time limits that must not count, or interrupt, compilation)."""
+    return _COMPILE_CLOCK.read()
+
+
 class _Watchdog:
     """A timer that raises :class:`TimeLimitExceeded` in the thread that started it.
 
