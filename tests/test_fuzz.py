@@ -473,6 +473,12 @@ NUMBERS = st.one_of(st.sampled_from(["nan", "inf", "-inf", "-1", "0", "1e-3", "1
                     st.floats(allow_nan=True).map(repr))  # fmt: skip
 
 
+#: Keys for --set and --sweep-param: scenario and parameter keys, a grid dimension, nonsense.
+OVERRIDE_KEYS = st.sampled_from(["knee.flexion_deg", "contact.tibiofemoral.stiffness_n_per_m2",
+                                 "body.mass_kg", "excitation.frequencies_hz", "nope.x", "",
+                                 "[/x]"])  # fmt: skip
+
+
 @st.composite
 def command_lines(draw, paths):
     path = st.sampled_from(sorted(paths)).map(paths.__getitem__)
@@ -482,10 +488,10 @@ def command_lines(draw, paths):
     if command in ("validate", "run", "plot", "fit-viscoelastic", "report", "diagnose"):
         args.append(draw(path))
     if command in ("validate", "run", "sweep") and draw(st.booleans()):
-        key = draw(st.sampled_from(["knee.flexion_deg", "contact.tibiofemoral.stiffness_n_per_m2",
-                                    "body.mass_kg", "excitation.frequencies_hz", "nope.x", "",
-                                    "[/x]"]))  # fmt: skip
-        args += ["--set", f"{key}={draw(NUMBERS)}"]
+        args += ["--set", f"{draw(OVERRIDE_KEYS)}={draw(NUMBERS)}"]
+    if command == "sweep" and draw(st.booleans()):
+        values = ",".join(draw(st.lists(NUMBERS, min_size=1, max_size=3)))
+        args += ["--sweep-param", f"{draw(OVERRIDE_KEYS)}={values}"]
     if command == "report":
         args += ["-o", draw(path)]
     if command == "diagnose":
