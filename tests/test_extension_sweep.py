@@ -128,6 +128,7 @@ def kneesim(*args, cwd=None):
                           timeout=600)  # fmt: skip
 
 
+@pytest.mark.slow
 def test_cli_sweep_plot_and_compare(tmp_path):
     out = tmp_path / "sweep.h5"
     proc = kneesim("sweep", "--scenario", str(ROOT / "scenarios/knee_extension.yaml"),
@@ -189,6 +190,7 @@ def test_sweep_of_another_exercise_is_a_user_error(tmp_path):
         load_sweep_scenario(path)
 
 
+@pytest.mark.slow
 def test_dask_and_process_pool_match_the_serial_sweep(swept, tmp_path):
     pytest.importorskip("distributed")
     path, serial = swept

@@ -119,6 +119,7 @@ def high_frequency_rms(time_s, values, window_s=0.01):
     return float(np.sqrt(np.mean((values - mean)[k:-k] ** 2)))
 
 
+@pytest.mark.slow
 def test_damped_gentle_start_is_smooth_without_filtering():
     # the thesis's set-up (undamped, sudden release) rings; contact damping plus the gentle
     # start remove more than half of the ripple of the raw patello-femoral and tibio-femoral
