@@ -163,3 +163,11 @@ def test_an_output_that_is_not_a_regular_file_is_refused_without_opening_it(tmp_
     r = kneesim("report", str(golden), "-o", str(fifo))
     assert r.returncode == 2
     assert "not a regular file" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_an_output_name_the_file_system_refuses_is_one_line(tmp_path):
+    """A name longer than the file system allows (255 bytes on ext4): exit 2, no traceback."""
+    golden = Path(__file__).parent / "data" / "golden_sweep.h5"
+    r = kneesim("report", str(golden), "-o", str(tmp_path / ("x" * 300 + ".html")))
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert "file name too long" in r.stderr

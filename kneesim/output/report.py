@@ -271,8 +271,18 @@ def _head(path: Path, n_bytes: int = 2000) -> str:
 
 
 def check_report_output(output: Path, result: Path) -> None:
-    """Refuse to replace anything but an earlier kneesim report (or the result itself)."""
+    """Refuse to replace anything but an earlier kneesim report (or the result itself), and
+    a path the file system refuses (a name too long, a component that is a file)."""
     output = Path(output)
+    try:
+        _check_report_output(output, result)
+    except OSError as exc:
+        reason = (exc.strerror or type(exc).__name__).lower()
+        raise KneesimUserError(f"cannot write there ({reason}); choose another -o",
+                               source=str(output), key="-o") from None  # fmt: skip
+
+
+def _check_report_output(output: Path, result: Path) -> None:
     if output.is_dir():
         raise KneesimUserError("the output is a directory; give a file name inside it",
                                source=str(output), key="-o")  # fmt: skip
