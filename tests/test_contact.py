@@ -25,6 +25,7 @@ from scipy.spatial import cKDTree
 from shapely.geometry import LineString, Point, Polygon
 
 from kneesim.forces.contact import (
+    ARRAYS_CHUNK_RADIUS,
     CHUNK_SEGMENTS,
     DEFAULT_N_COARSE,
     FIELD_AREA,
@@ -339,6 +340,7 @@ def test_arrays_follow_the_kernel_argument_order():
     assert names[per_curve] == "pose_a"
     assert names[per_curve + 1 : 2 * per_curve + 1] == ["b_" + n[2:] for n in names[:per_curve]]
     assert names[2 * per_curve + 1 :] == ["pose_b", "out"]
+    assert PREPARED["tibia"].arrays[ARRAYS_CHUNK_RADIUS] is PREPARED["tibia"].chunk_radius
 
 
 def test_prepared_arrays_are_read_only_and_sized():
@@ -397,7 +399,7 @@ def test_kernel_fills_rows_and_returns_their_count():
 def test_reused_work_arrays_give_the_allocating_kernel_results():
     """The right-hand side passes the same work arrays to every call: left over from a call
     at another pose (here filled with garbage), they change nothing."""
-    buffer, candidates = overlap_work(PREPARED["tibia"].arrays[7].shape[0])
+    buffer, candidates = overlap_work(PREPARED["tibia"].chunk_radius.shape[0])
     for theta, depth in ((0.0, 5e-5), (0.2, 1e-4), (-0.1, 3e-4)):
         pose_a, pose_b = _placed_pair("femur", "tibia", theta, 1e-3, depth, 0.3, np.zeros(2))
         fresh, reused = (np.zeros((MAX_REGIONS, REGION_FIELDS)) for _ in range(2))

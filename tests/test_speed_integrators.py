@@ -5,6 +5,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from kneesim.config.scenario import DEFAULT_TOLERANCES
 from kneesim.exercises.nervous_leg import (
     UNDAMPED_WINDOW_PERIODS,
     NervousLegSettings,
@@ -22,7 +23,7 @@ from kneesim.model.record import record_details
 from kneesim.solvers import dopri5 as dp
 
 FREQUENCY_HZ = 40.0
-TOLERANCES = {"dopri5": (1e-6, 1e-9), "rosenbrock23": (1e-4, 1e-7), "ros34pw2": (1e-4, 1e-7)}
+TOLERANCES = DEFAULT_TOLERANCES  # each method at the defaults a scenario gets
 
 
 @pytest.fixture(scope="module")

@@ -22,8 +22,7 @@ import json
 import sys
 import time
 
-import yaml
-
+from kneesim.config.settings import parse_settings
 from kneesim.errors import KneesimUserError, SolverFailure
 from kneesim.exercises.nervous_leg import nervous_leg_modes
 from kneesim.exercises.seated import solve_seated_equilibrium
@@ -127,15 +126,6 @@ def preset_combined() -> list[tuple[str, dict]]:
     ]  # fmt: skip
 
 
-def parse_value(text: str):
-    """A ``--set`` value: a number if it reads as one (YAML 1.1 reads ``4e8`` as a string),
-    else YAML."""
-    try:
-        return float(text)
-    except ValueError:
-        return yaml.safe_load(text)
-
-
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--preset", choices=["ranges", "combined"], default=None)
@@ -146,11 +136,7 @@ def main(argv: list[str] | None = None) -> int:
     presets = {"ranges": preset_ranges, "combined": preset_combined}
     variants = presets[args.preset]() if args.preset else []
     if args.set:
-        overrides = {}
-        for item in args.set:
-            key, _, value = item.partition("=")
-            overrides[key] = parse_value(value)
-        variants.append((args.label, overrides))
+        variants.append((args.label, dict(parse_settings(args.set))))
     for label, overrides in variants:
         start = time.perf_counter()
         try:

@@ -24,8 +24,8 @@ import sys
 import time
 
 import numpy as np
-import yaml
 
+from kneesim.config.settings import parse_settings
 from kneesim.errors import KneesimUserError, SolverFailure
 from kneesim.exercises.laxity import (
     KT1000_FORCE_N,
@@ -97,15 +97,6 @@ def _floats(text: str) -> list[float]:
     return [float(v) for v in text.split(",") if v.strip()]
 
 
-def parse_value(text: str):
-    """A ``--set`` value: a number if it reads as one (YAML 1.1 reads ``4e8`` as a string),
-    else YAML."""
-    try:
-        return float(text)
-    except ValueError:
-        return yaml.safe_load(text)
-
-
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--shift-mm", type=_floats, required=True,
@@ -118,10 +109,7 @@ def main(argv: list[str] | None = None) -> int:
                         help="also the drawer from the intact knee's unloaded pose")  # fmt: skip
     parser.add_argument("--out", default=None, help="JSON-lines file to append to")
     args = parser.parse_args(argv)
-    extra = {}
-    for item in args.set:
-        key, _, value = item.partition("=")
-        extra[key] = parse_value(value)
+    extra = dict(parse_settings(args.set))
     for shift in args.shift_mm:
         for eps_ref in args.reference_strain:
             overrides = {"ligaments.fibres.MCLoblq.femur_m": insertion_at(shift),

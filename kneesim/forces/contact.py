@@ -175,6 +175,10 @@ CIRCLE_RADIUS_PAD_M = 1e-9
 # ----------------------------------------------------------------------------------------------
 
 
+#: Position of ``chunk_radius`` (one entry per chunk) in :attr:`ContactCurve.arrays`.
+ARRAYS_CHUNK_RADIUS = 7
+
+
 @dataclass(frozen=True, eq=False)
 class ContactCurve:
     """Numba-ready arrays of one outline for :func:`overlap_regions` (all read-only, bone frame).

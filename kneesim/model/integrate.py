@@ -159,6 +159,27 @@ def _jacobian(data, scratch, t, y, f0, contact0, jac, dfdt, work, fwork):
 
 
 @numba.njit(cache=True)
+def _linearised_start(data, scratch, samples, t0, y0, t_eval, h_max, first_step, f0):
+    """Common start of the two Rosenbrock loops: :func:`_start`, ``f0 = f(t0, y0)`` with its
+    contact wrench (the finite-difference Jacobian reuses it), and the status of ``f0``."""
+    y, t, t_end, filled, h = _start(samples, t0, y0, t_eval, h_max, first_step)
+    rhs_into(data, scratch, t, y, f0)
+    contact0 = scratch.contact_wrench.copy()
+    status = dp.STATUS_SUCCESS if dp.all_finite(f0) else dp.STATUS_RHS_NOT_FINITE
+    return y, t, t_end, filled, h, contact0, status
+
+
+@numba.njit(cache=True)
+def _step_status(n_steps, max_steps, h, t, last_not_finite):
+    """:func:`kneesim.solvers.dopri5.step_guard`, with a step shrunk to nothing by non-finite stages
+    reported as such."""
+    status = dp.step_guard(n_steps, max_steps, h, t, MIN_RELATIVE_STEP)
+    if status == dp.STATUS_STEP_TOO_SMALL and last_not_finite:
+        return dp.STATUS_NOT_FINITE
+    return status
+
+
+@numba.njit(cache=True)
 def integrate_samples_stiff(data, scratch, t0, y0, t_eval, rtol, atol, h_max, max_steps,
                             first_step=0.0):
     """Rosenbrock 2(3) twin of :func:`integrate_samples` (same inputs, outputs and statuses)."""
@@ -169,19 +190,13 @@ def integrate_samples_stiff(data, scratch, t0, y0, t_eval, rtol, atol, h_max, ma
     y1, err, work, fwork, dfdt = np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n)
     jac, w = np.empty((n, n)), np.empty((n, n))
     pivots = np.empty(n, dtype=np.int64)
-    y, t, t_end, filled, h = _start(samples, t0, y0, t_eval, h_max, first_step)
-    rhs_into(data, scratch, t, y, f0)
-    contact0 = scratch.contact_wrench.copy()  # contact wrench of f0
+    y, t, t_end, filled, h, contact0, status = _linearised_start(
+        data, scratch, samples, t0, y0, t_eval, h_max, first_step, f0)
     n_rhs, n_acc, n_rej, n_jac = 1, 0, 0, 0
-    status = dp.STATUS_SUCCESS
-    if not dp.all_finite(f0):
-        status = dp.STATUS_RHS_NOT_FINITE
     need_jacobian = True
     last_not_finite = False
     while filled < len(t_eval) and status == dp.STATUS_SUCCESS:
-        status = dp.step_guard(n_acc + n_rej, max_steps, h, t, MIN_RELATIVE_STEP)
-        if status == dp.STATUS_STEP_TOO_SMALL and last_not_finite:
-            status = dp.STATUS_NOT_FINITE
+        status = _step_status(n_acc + n_rej, max_steps, h, t, last_not_finite)
         if status != dp.STATUS_SUCCESS:
             break
         h = min(h, h_max, t_end - t)
@@ -260,21 +275,15 @@ def integrate_samples_w(data, scratch, t0, y0, t_eval, rtol, atol, h_max, max_st
     y1, err, work, fwork, dfdt = np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n)
     jac, w = np.empty((n, n)), np.empty((n, n))
     pivots = np.empty(n, dtype=np.int64)
-    y, t, t_end, filled, h = _start(samples, t0, y0, t_eval, h_max, first_step)
-    rhs_into(data, scratch, t, y, f0)
-    contact0 = scratch.contact_wrench.copy()  # contact wrench of f0
+    y, t, t_end, filled, h, contact0, status = _linearised_start(
+        data, scratch, samples, t0, y0, t_eval, h_max, first_step, f0)
     n_rhs, n_acc, n_rej, n_jac = 1, 0, 0, 0
-    status = dp.STATUS_SUCCESS
-    if not dp.all_finite(f0):
-        status = dp.STATUS_RHS_NOT_FINITE
     need_jacobian = True
     jacobian_age = 0  # accepted steps since the Jacobian was evaluated
     last_not_finite = False
     last_rejected = False
     while filled < len(t_eval) and status == dp.STATUS_SUCCESS:
-        status = dp.step_guard(n_acc + n_rej, max_steps, h, t, MIN_RELATIVE_STEP)
-        if status == dp.STATUS_STEP_TOO_SMALL and last_not_finite:
-            status = dp.STATUS_NOT_FINITE
+        status = _step_status(n_acc + n_rej, max_steps, h, t, last_not_finite)
         if status != dp.STATUS_SUCCESS:
             break
         h = min(h, h_max, t_end - t)

@@ -32,6 +32,7 @@ import numba
 import numpy as np
 
 from kneesim.forces.contact import (
+    ARRAYS_CHUNK_RADIUS,
     FIELD_AREA,
     FIELD_CENTROID_X,
     FIELD_CENTROID_Y,
@@ -135,8 +136,8 @@ class Scratch(NamedTuple):
 
 def make_scratch(data: KernelData, nq: int) -> Scratch:
     nb, nl, nc = len(data.body_kind), len(data.fibre_strength), len(data.contact_law)
-    # element 7 of ContactCurve.arrays: the chunk radii, one per chunk
-    most_chunks = max((len(curve[7]) for curve in data.contact_curves_b), default=1)
+    most_chunks = max((len(curve[ARRAYS_CHUNK_RADIUS]) for curve in data.contact_curves_b),
+                      default=1)  # fmt: skip
     intersections, candidates = overlap_work(most_chunks)
     return Scratch(
         np.zeros((nb, 3)), np.zeros((nb, 3)), np.zeros((nb, 3)),

@@ -23,6 +23,7 @@ import yaml
 
 from kneesim.errors import KneesimUserError
 from kneesim.output.hdf5 import open_for_reading
+from kneesim.output.result_files import cannot_write_there
 from kneesim.output.sweep_parameters import point_index, point_labels, read_parameters
 from kneesim.parameters import PARAMETER_SETS, parameter_set_path
 
@@ -277,9 +278,7 @@ def check_report_output(output: Path, result: Path) -> None:
     try:
         _check_report_output(output, result)
     except OSError as exc:
-        reason = (exc.strerror or type(exc).__name__).lower()
-        raise KneesimUserError(f"cannot write there ({reason}); choose another -o",
-                               source=str(output), key="-o") from None  # fmt: skip
+        raise cannot_write_there(exc, output, "-o", "choose another -o") from None
 
 
 def _check_report_output(output: Path, result: Path) -> None:

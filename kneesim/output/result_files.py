@@ -205,9 +205,14 @@ def check_output(path: Path, kind: str, inputs: Iterable[Path | None] = (), *,
     try:
         _check_output(path, kind, inputs, force, key)
     except OSError as exc:  # e.g. a file name too long for the file system
-        reason = (exc.strerror or type(exc).__name__).lower()
-        raise KneesimUserError(f"cannot write there ({reason}); choose another output",
-                               source=str(path), key=key) from None  # fmt: skip
+        raise cannot_write_there(exc, path, key, "choose another output") from None
+
+
+def cannot_write_there(exc: OSError, path: Path, key: str, fix: str) -> KneesimUserError:
+    """The user error for an output path the file system refuses (``exc``)."""
+    reason = (exc.strerror or type(exc).__name__).lower()
+    return KneesimUserError(f"cannot write there ({reason}); {fix}", source=str(path),
+                            key=key)  # fmt: skip
 
 
 def _check_output(path: Path, kind: str, inputs: Iterable[Path | None], force: bool,
