@@ -28,7 +28,7 @@ from kneesim.output.sensitivity_plots import plot_sensitivity
 from kneesim.output.sensitivity_results import is_sensitivity_file, read_sensitivity
 from kneesim.output.sweep_plots import plot_sweep
 from kneesim.output.sweep_results import is_sweep_result
-from kneesim.study.case_sweep import case_sweep_layout
+from kneesim.study.sweep import case_sweep_layout
 
 __all__ = ["Reporter", "RunSummary", "SilentReporter", "build_knee", "plot_result",
            "run_scenario", "solver_options"]  # fmt: skip

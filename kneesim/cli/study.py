@@ -103,38 +103,18 @@ class SweepConsoleReporter:
             self._progress = None
 
 
-def _format_modes(modes: list, limit: int = 2) -> str:
-    oscillatory = [m for m in modes if m.oscillatory]
-    if not modes:
-        return "-"
-    if not oscillatory:
-        return "overdamped"
-    return ", ".join(f"{m.natural_frequency_hz:.1f} ({round(m.damping_ratio, 2) + 0.0:.2f})"
-                     for m in oscillatory[:limit])  # fmt: skip
-
-
-def _format_peaks(peaks: list[dict]) -> str:
-    """Interior peaks as ``f (height)``; an edge maximum says where the curve still rises."""
-    parts = [f"edge max at {p['frequency_hz']:g} ({p['height']:.4f})" if p["at_edge"]
-             else f"{p['frequency_hz']:.1f} ({p['height']:.4f})" for p in peaks]  # fmt: skip
-    return ", ".join(parts) or "none"
-
-
-def print_case_table(summary) -> None:
-    """Case-by-case sweep: the exercise's per-case table (e.g. the knee extension's time to
-    full extension and peak forces)."""
+def print_sweep_summary(summary) -> None:
+    """The exercise's summary table (the nervous leg: resonances beside the linearised
+    modes; a case-by-case exercise: one row per case); then the failed cases."""
     from rich.markup import escape
 
-    table = Table(title=escape(summary.table.title))
-    for col in summary.table.columns:
-        table.add_column(col, no_wrap=True)
-    for row in summary.table.rows:
-        table.add_row(*row)
-    console.print(table)
-    _print_failures(summary)
-
-
-def _print_failures(summary) -> None:
+    if summary.table is not None:
+        table = Table(title=escape(summary.table.title))
+        for col in summary.table.columns:
+            table.add_column(col, overflow="fold")
+        for row in summary.table.rows:
+            table.add_row(*row)
+        console.print(table)
     if summary.failures:
         failed = Table(title=f"{len(summary.failures)} failed cases")
         for col in ("case", "condition, model, frequency", "message"):
@@ -142,35 +122,6 @@ def _print_failures(summary) -> None:
         for row in summary.failures:
             failed.add_row(row["case"], row["label"], row["message"])
         console.print(failed)
-
-
-def print_sweep_summary(summary) -> None:
-    """Peaks beside the linearised modes per condition and model; then the failures."""
-    if summary.table is not None:
-        print_case_table(summary)
-        return
-    table = Table(title="resonances (peaks refined by quadratic interpolation) and "
-                  "linearised modes")  # fmt: skip
-    swept = len(summary.points) > 1 or any(summary.points)
-    per_point = max(len(summary.conditions) // max(len(summary.points), 1), 1)
-    for col in ("parameters",) * swept + ("condition", "model", "swept peak: f [Hz] (height)",
-                                           "modes: f_n [Hz] (zeta)", "visco. linearisation"):
-        table.add_column(col, overflow="fold")
-    for c, cond in enumerate(summary.conditions):
-        for m, model in enumerate(summary.models):
-            peaks = [p for p in summary.peaks if p["condition_index"] == c
-                     and p["model_index"] == m]  # fmt: skip
-            text = _format_peaks(peaks)
-            lin = summary.linearisation if model == "viscoelastic" else "exact"
-            modes = summary.modes.get((c, m, lin), [])
-            extra = ""
-            if model == "viscoelastic" and lin != "flat":
-                extra = f"; flat: {_format_modes(summary.modes.get((c, m, 'flat'), []))}"
-            point = (summary.points[c // per_point],) if swept else ()
-            table.add_row(*point, cond, model, text, _format_modes(modes) + extra,
-                          lin if model == "viscoelastic" else "-")  # fmt: skip
-    console.print(table)
-    _print_failures(summary)
 
 
 def _run_sweep_cli(scenario, source: str, output: Path | None, execution, resume: bool,

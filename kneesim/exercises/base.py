@@ -21,7 +21,8 @@ What a subclass provides (``docs/adding-an-exercise.md`` walks through it):
 * optionally :meth:`Exercise.run` (a single run that is more than one solve, like the
   nervous leg's frequencies), :meth:`Exercise.describe`, :meth:`Exercise.status`,
   :meth:`Exercise.summary_row`, :meth:`Exercise.report`, :meth:`Exercise.solver_header`,
-  ``needs_patella``, ``sweep_engine``, ``sweep_layout`` and ``sweep_models``.
+  ``needs_patella`` and ``sweep`` (the exercise's plug-in of the sweep engine,
+  :mod:`kneesim.exercises.sweeping`).
 """
 
 from __future__ import annotations
@@ -30,7 +31,7 @@ from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, ClassVar, Protocol
+from typing import TYPE_CHECKING, Any, ClassVar, Protocol
 
 import h5py
 import numpy as np
@@ -42,10 +43,12 @@ from kneesim.config.scenario import ScenarioBase
 from kneesim.errors import NUMERICAL_FAILURES, KneesimUserError, SolverFailure
 from kneesim.model.integrate import SolverOptions
 from kneesim.model.knee import KneeModel, build_knee_model
-from kneesim.output.case_sweep_results import CaseSweepLayout
 from kneesim.output.hdf5 import atomic_h5
 from kneesim.output.results import write_header
 from kneesim.parameters import load_parameter_set, parameter_set_path
+
+if TYPE_CHECKING:  # the plug-in contract sits beside this module and imports the output
+    from kneesim.exercises.sweeping import SweepPlugin
 
 
 class Reporter(Protocol):
@@ -197,16 +200,10 @@ class Exercise(ABC):
     result_group: ClassVar[str]
     #: Whether the parameter set must have the patella, tendon and quadriceps sections.
     needs_patella: ClassVar[bool] = False
-    #: How a sweep runs this exercise: ``"frequency_response"`` (conditions x models x the
-    #: scenario's frequencies, seated equilibrium and modes per condition), ``"cases"``
-    #: (conditions x models, one :meth:`solve` per case) or None (not sweepable).
-    sweep_engine: ClassVar[str | None] = None
-    #: The file layout of a ``"cases"`` sweep: how a case is stored, the run-table columns
-    #: and the common grid the cases are compared on (the engine is the same for all).
-    sweep_layout: ClassVar[CaseSweepLayout | None] = None
-    #: Ligament models a sweep runs (None: any of ``sweep.models``); an exercise with one
-    #: ligament law (the quasi-static ones: elastic) names it and the others are left out.
-    sweep_models: ClassVar[tuple[str, ...] | None] = None
+    #: How the sweep engine runs this exercise (None: not sweepable): its plug-in, e.g.
+    #: :class:`~kneesim.exercises.sweeping.CaseByCaseSweep` with the file layout of an
+    #: exercise swept one :meth:`solve` per case (``docs/adding-an-exercise.md``).
+    sweep: ClassVar[SweepPlugin | None] = None
 
     # -- settings and checks ------------------------------------------------------------
 

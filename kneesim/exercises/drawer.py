@@ -622,7 +622,6 @@ class Drawer(Exercise):
     blocks = (ScenarioBlock("drawer", DrawerBlock, "drawer test (exercise: drawer), thesis "
                             "4.6.4; displacements in mm"),)  # fmt: skip
     result_group = "drawer"
-    sweep_engine = None
 
     def settings(self, scenario, source: str) -> DrawerSettings:
         return drawer_settings_from_block(scenario.drawer)

@@ -38,6 +38,7 @@ from scipy.optimize import least_squares
 from kneesim.errors import KneesimUserError, SolverFailure
 from kneesim.exercises.base import Exercise, ScenarioBlock
 from kneesim.exercises.seated import FEMUR_HORIZONTAL_RAD, solve_seated_equilibrium
+from kneesim.exercises.sweeping import CaseByCaseSweep
 from kneesim.forces.quadriceps import read_table_csv, validate_table
 from kneesim.geometry.frames import rotation, to_global
 from kneesim.model.assemble import (
@@ -464,8 +465,7 @@ class KneeExtension(Exercise):
                             "knee_extension), thesis chapter VI"),)  # fmt: skip
     result_group = "knee_extension"
     needs_patella = True
-    sweep_engine = "cases"
-    sweep_layout = EXTENSION_SWEEP_LAYOUT
+    sweep = CaseByCaseSweep(EXTENSION_SWEEP_LAYOUT)
 
     def settings(self, scenario, source: str) -> KneeExtensionSettings:
         return extension_settings_from_block(scenario.knee_extension, source)

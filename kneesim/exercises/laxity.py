@@ -43,6 +43,7 @@ from kneesim.exercises.loaded_tibia import (
 )
 from kneesim.exercises.passive_flexion import flex_through
 from kneesim.exercises.seated import StaticProbe
+from kneesim.exercises.sweeping import CaseByCaseSweep
 from kneesim.model.knee import KneeModel
 from kneesim.output.plots import study_title
 from kneesim.output.quasistatic_results import plot_laxity, write_laxity
@@ -176,9 +177,7 @@ class Laxity(Exercise):
                             "(Lachman, anterior and posterior drawer)"),)  # fmt: skip
     result_group = "laxity"
     #: Swept case by case; elastic law only (quasi-static), so no ligament-model dimension.
-    sweep_engine = "cases"
-    sweep_layout = LAXITY_SWEEP_LAYOUT
-    sweep_models = ("elastic",)
+    sweep = CaseByCaseSweep(LAXITY_SWEEP_LAYOUT, models=("elastic",))
 
     def settings(self, scenario, source: str) -> LaxityBlock:
         return scenario.laxity

@@ -23,6 +23,7 @@ from kneesim.analysis.steady_state import SteadyStateTracker, first_harmonic, ha
 from kneesim.config.scenario import Excitation, ScenarioBase, SteadyState
 from kneesim.errors import KneesimUserError
 from kneesim.exercises.base import Exercise, ScenarioBlock, SingleRun
+from kneesim.exercises.nervous_leg_sweep import FrequencyResponseSweep
 from kneesim.exercises.seated import SeatedEquilibrium, seated_start
 from kneesim.model.assemble import AssembledModel, Pinned, assemble, initial_state
 from kneesim.model.integrate import SolverOptions, integrate
@@ -303,7 +304,7 @@ class NervousLeg(Exercise):
         ScenarioBlock("steady_state", SteadyState, "when a nervous-leg case is steady"),
     )
     result_group = "cases"
-    sweep_engine = "frequency_response"
+    sweep = FrequencyResponseSweep()
 
     def settings(self, scenario: ScenarioBase, source: str) -> tuple[NervousLegSettings, ...]:
         """One settings record per frequency of the scenario."""

@@ -40,6 +40,7 @@ from kneesim.exercises.loaded_tibia import (
     relax_tibia_translation,
 )
 from kneesim.exercises.seated import StaticProbe
+from kneesim.exercises.sweeping import CaseByCaseSweep
 from kneesim.geometry.frames import rotation
 from kneesim.model.knee import KneeModel
 from kneesim.output.plots import study_title
@@ -217,9 +218,7 @@ class PassiveFlexion(Exercise):
                             "load"),)  # fmt: skip
     result_group = "passive_flexion"
     #: Swept case by case; elastic law only (quasi-static), so no ligament-model dimension.
-    sweep_engine = "cases"
-    sweep_layout = PASSIVE_FLEXION_SWEEP_LAYOUT
-    sweep_models = ("elastic",)
+    sweep = CaseByCaseSweep(PASSIVE_FLEXION_SWEEP_LAYOUT, models=("elastic",))
 
     def settings(self, scenario, source: str) -> PassiveFlexionBlock:
         return scenario.passive_flexion

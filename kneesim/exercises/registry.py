@@ -51,7 +51,7 @@ def get_exercise(name: str, source: str | None = None) -> Exercise:
 
 def sweepable() -> tuple[str, ...]:
     """Names of the exercises a sweep can run."""
-    return tuple(name for name, e in EXERCISES.items() if e.sweep_engine is not None)
+    return tuple(name for name, e in EXERCISES.items() if e.sweep is not None)
 
 
 def load_scenario(path: Path) -> tuple[ScenarioBase, dict[str, Any]]:

@@ -30,7 +30,6 @@ valid file with every case finished before the interruption.
 
 from __future__ import annotations
 
-import io
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -51,7 +50,6 @@ from kneesim.output.hdf5 import (
 )
 from kneesim.output.results import write_header
 from kneesim.output.sweep_parameters import (
-    SweptParameter,
     grid_shape,
     point_index,
     point_label,
@@ -59,22 +57,19 @@ from kneesim.output.sweep_parameters import (
     write_parameter_columns,
     write_parameter_scales,
 )
+from kneesim.output.sweep_tables import (
+    RECORD_COLUMNS_FIRST,
+    RECORD_COLUMNS_LAST,
+    PreviousSweep,
+    RunColumn,
+    RunTable,
+    SweepCases,
+    create_columns,
+    write_row,
+)
 
-#: The run-table columns every layout has, before and after the layout's own.
-COMMON_ROW_FIELDS = ("status", "message")
-TRAILING_ROW_FIELDS = ("wall_time", "worker")
-
-
-@dataclass(frozen=True)
-class RunColumn:
-    """A run-table column of a layout: name, units, value before the case finished, text,
-    and how to get it from a result."""
-
-    name: str
-    units: str
-    pending: Any
-    description: str
-    get: Callable[[Any], Any]
+#: The run-table columns every layout fills from the worker's record.
+RECORD_COLUMNS = (*RECORD_COLUMNS_FIRST, *RECORD_COLUMNS_LAST)
 
 
 @dataclass(frozen=True)
@@ -119,7 +114,8 @@ class CaseSweepLayout:
     group: str
     #: Stores one result in a case group (the single-run layout).
     write_case: Callable[[h5py.Group, Any], None]
-    #: Run-table columns after ``status`` and ``message``.
+    #: Run-table columns after ``status`` and ``message``, read from a case's result
+    #: (:class:`kneesim.output.sweep_tables.RunColumn`).
     run_columns: tuple[RunColumn, ...]
     #: Dimension scales written with the file (``fibre`` among them).
     scales: tuple[Scale, ...]
@@ -139,72 +135,91 @@ class CaseSweepLayout:
     #: Figures of a sweep file (path, output base or None) -> PNG paths.
     plot: Callable[[Path, Path | None], list[Path]]
 
+    def all_columns(self) -> tuple[RunColumn, ...]:
+        """The result columns of the run table in order: the record's and the layout's."""
+        return (*RECORD_COLUMNS_FIRST, *self.run_columns, *RECORD_COLUMNS_LAST)
+
     def row_fields(self) -> tuple[str, ...]:
         """Run-table fields a finished case fills (copied by ``--resume``)."""
-        return (*COMMON_ROW_FIELDS, *(c.name for c in self.run_columns), *TRAILING_ROW_FIELDS)
+        return tuple(c.name for c in self.all_columns())
 
     def lead_dims(self) -> tuple[str, ...]:
         """The dimensions before the grid's."""
         return ("condition", "model") if self.model_dim else ("condition",)
 
 
-def create_case_sweep_file(path: Path, layout: CaseSweepLayout, header: dict, labels,
-                           strengths, models, cases: list[tuple[str, str, int, int]],
-                           parameters: tuple[SweptParameter, ...] = (),
-                           points: list[int] | None = None) -> None:  # fmt: skip
-    """The file before any case has finished: coordinates and a pending run table
-    (``parameters``: the swept keys, ``points``: each case's parameter point)."""
-    with atomic_h5(path) as f:
-        write_header(f, **header)
-        f.attrs["format"] = layout.format
-        f.attrs["status"] = "running"
-        g = f.create_group(layout.group)
-        write_parameter_scales(g, parameters)
-        write_scale(g, "condition", string_array(labels), "1")
-        write_scale(g, "model", string_array(models), "1")
-        for scale in layout.scales:
-            write_scale(g, scale.name, scale.values, scale.units, scale.description)
-        write_dims(g, "strength", strengths, "1", (g["condition"], g["fibre"]),
-                        "strength fraction")  # fmt: skip
-        runs = g.create_group("runs")
-        n = len(cases)
-        case = ("case",)
-        write_scale(runs, "case", string_array(c[0] for c in cases), "1", "case id")
-        write_dims(runs, "case_id", string_array(c[0] for c in cases), "1", case, "case id")
-        write_dims(runs, "hash", string_array(c[1] for c in cases), "1", case,
-                   "hash of the resolved inputs and kneesim version (--resume key)")
-        write_dims(runs, "condition_index", np.array([c[2] for c in cases]), "1", case,
-                   "index into condition")
-        write_dims(runs, "model_index", np.array([c[3] for c in cases]), "1", case,
-                   "index into model")
-        write_dims(runs, "status", string_array(["pending"] * n), "1", case,
-                   "ok | failed | pending")
-        write_dims(runs, "message", string_array([""] * n), "1", case, "why a case failed")
-        for col in layout.run_columns:
-            write_dims(runs, col.name, np.full(n, col.pending), col.units, case, col.description)
-        write_dims(runs, "wall_time", np.full(n, np.nan), "s", case, "wall time of the case")
-        write_dims(runs, "worker", string_array([""] * n), "1", case,
-                   "host:pid of the worker that ran the case")
-        write_flag(runs, "reused", np.zeros(n, dtype=bool), "taken from --resume", case)
-        write_parameter_columns(runs, parameters, np.asarray(points or [0] * n), "case")
-        g.create_group("cases")
+class CaseSweepFile:
+    """The sweep file of a case-by-case layout at ``path`` for the cases ``cases``: what
+    the sweep engine writes (:mod:`kneesim.study.engine`)."""
+
+    def __init__(self, path: Path, layout: CaseSweepLayout, cases: SweepCases):
+        self.path, self.layout, self.cases = Path(path), layout, cases
+
+    def create(self, header: dict, previous: PreviousSweep | None,
+               reused: list[tuple[int, int]]) -> None:  # fmt: skip
+        """The file before any case has run: coordinates, a pending run table and the
+        ``reused`` cases ``(case index, row in previous)``, in one atomic write."""
+        layout, cases = self.layout, self.cases
+        with atomic_h5(self.path) as f:
+            write_header(f, **header)
+            f.attrs["format"] = layout.format
+            f.attrs["status"] = "running"
+            g = f.create_group(layout.group)
+            write_parameter_scales(g, cases.parameters)
+            write_scale(g, "condition", string_array(cases.labels), "1")
+            write_scale(g, "model", string_array(cases.models), "1")
+            for scale in layout.scales:
+                write_scale(g, scale.name, scale.values, scale.units, scale.description)
+            write_dims(g, "strength", cases.strengths, "1", (g["condition"], g["fibre"]),
+                       "strength fraction")  # fmt: skip
+            runs = g.create_group("runs")
+            write_scale(runs, "case", string_array(cases.case_ids), "1", "case id")
+            for column in CASE_COLUMNS:
+                write_dims(runs, column.name, column.get(cases), column.units, ("case",),
+                           column.description)  # fmt: skip
+            create_columns(runs, layout.all_columns(), len(cases.case_ids))
+            write_flag(runs, "reused", np.zeros(len(cases.case_ids), dtype=bool),
+                       "taken from --resume", ("case",))  # fmt: skip
+            write_parameter_columns(runs, cases.parameters, cases.point, "case")
+            g.create_group("cases")
+            if reused:
+                previous.copy(f, [(cases.case_ids[i], row) for i, row in reused])
+
+    def write_cases(self, records: list) -> None:
+        """Add finished cases (``ExerciseRecord``\\ s) and their run-table rows."""
+        layout = self.layout
+        with atomic_h5(self.path, "a") as f:
+            g = f[layout.group]
+            for record in records:
+                case_id = self.cases.case_ids[record.index]
+                case = g["cases"].create_group(case_id)
+                if record.result is not None:
+                    layout.write_case(case, record.result)
+                case.attrs["status"], case.attrs["message"] = record.status, record.message
+                write_row(g["runs"], record.index, RECORD_COLUMNS, record)
+                if record.result is not None:
+                    write_row(g["runs"], record.index, layout.run_columns, record.result)
+
+    def finish(self, status: str, wall_time_s: float) -> SummaryTable:
+        """The grid arrays from the finished cases, the final status; the summary table."""
+        finish_case_sweep_file(self.path, self.layout, status, wall_time_s)
+        return summary_table(self.path, self.layout)
 
 
-def write_case(path: Path, layout: CaseSweepLayout, case_id: str, record) -> None:
-    """Add one finished case (an ``ExerciseRecord``) and its run-table row."""
-    with atomic_h5(path, "a") as f:
-        g = f[layout.group]
-        row = list(g["runs/case_id"].asstr()[:]).index(case_id)
-        case = g["cases"].create_group(case_id)
-        if record.result is not None:
-            layout.write_case(case, record.result)
-        case.attrs["status"], case.attrs["message"] = record.status, record.message
-        runs = g["runs"]
-        runs["status"][row], runs["message"][row] = record.status, record.message
-        runs["wall_time"][row], runs["worker"][row] = record.wall_time_s, record.worker
-        if record.result is not None:
-            for col in layout.run_columns:
-                runs[col.name][row] = col.get(record.result)
+#: The identity columns of a case-by-case run table, written when the file is created.
+CASE_COLUMNS = (
+    RunColumn("case_id", "1", "", "case id", lambda c: string_array(c.case_ids)),
+    RunColumn("hash", "1", "", "hash of the resolved inputs and kneesim version (--resume "
+              "key)", lambda c: string_array(c.hashes)),
+    RunColumn("condition_index", "1", 0, "index into condition",
+              lambda c: np.asarray(c.condition_index)),
+    RunColumn("model_index", "1", 0, "index into model", lambda c: np.asarray(c.model_index)),
+)  # fmt: skip
+
+
+def case_run_table(layout: CaseSweepLayout) -> RunTable:
+    """Where a sweep file of ``layout`` keeps its rows and cases (for ``--resume``)."""
+    return RunTable(layout.group, "case_id", "hash", layout.row_fields())
 
 
 def is_case_sweep(path: Path, layout: CaseSweepLayout) -> bool:
@@ -214,47 +229,6 @@ def is_case_sweep(path: Path, layout: CaseSweepLayout) -> bool:
             return f.attrs.get("format") == layout.format and layout.group in f
     except OSError:
         return False
-
-
-def previous_cases(path: Path, layout: CaseSweepLayout) -> h5py.File | None:
-    """An earlier sweep file of ``layout`` at ``path``, read into memory (for ``--resume``).
-
-    In memory, so the new file can replace it on disk while finished cases are copied over.
-    None if there is no file; a user error if it is not a sweep of this layout.
-    """
-    path = Path(path)
-    if not path.exists():
-        return None
-    if not is_case_sweep(path, layout):
-        raise KneesimUserError(f"--resume needs an earlier kneesim {layout.title} sweep file "
-                               "here; remove it or choose another -o", source=str(path))
-    return h5py.File(io.BytesIO(path.read_bytes()), "r")
-
-
-def finished_hashes(previous: h5py.File, layout: CaseSweepLayout) -> dict[str, int]:
-    """Row of every case with status ok in an earlier file, by case hash."""
-    runs = previous[layout.group]["runs"]
-    ids, cases = runs["case_id"].asstr()[:], previous[layout.group]["cases"]
-    return {h: row for row, h in enumerate(runs["hash"].asstr()[:])
-            if runs["status"].asstr()[row] == "ok" and ids[row] in cases}  # fmt: skip
-
-
-def copy_finished_cases(path: Path, layout: CaseSweepLayout, previous: h5py.File,
-                        reused: list[tuple[str, int]]) -> None:  # fmt: skip
-    """Copy cases ``(new case_id, row in the earlier file)`` and their run-table rows."""
-    if not reused:
-        return
-    with atomic_h5(path, "a") as f:
-        group, old = f[layout.group], previous[layout.group]
-        runs, old_runs = group["runs"], old["runs"]
-        new_ids = list(runs["case_id"].asstr()[:])
-        for case_id, old_row in reused:
-            old_id = old_runs["case_id"].asstr()[old_row]
-            _copy_case(old["cases"][old_id], group["cases"], case_id)
-            row = new_ids.index(case_id)
-            for name in layout.row_fields():
-                runs[name][row] = old_runs[name][old_row]
-            runs["reused"][row] = 1
 
 
 def row_index(g: h5py.Group, row: int, model_dim: bool = True) -> tuple[int, ...]:
@@ -273,45 +247,6 @@ def row_parameters(g: h5py.Group, row: int) -> str:
     if not parameters:
         return ""
     return point_label(parameters, int(g["runs/parameter_point"][row]))
-
-
-#: HDF5 dimension-scale attributes holding object references (valid in their own file).
-_SCALE_REFERENCE_ATTRS = ("DIMENSION_LIST", "REFERENCE_LIST")
-
-
-def _copy_case(source: h5py.Group, parent: h5py.Group, name: str) -> None:
-    """Copy a case group of an earlier file under ``parent`` as ``name``, its datasets
-    attached again to the dimension scales of this file.
-
-    A copy keeps the object references of the dimension-scale attributes as they were in
-    the earlier file, where they may point elsewhere (a case's ``fibre`` axis hangs on the
-    sweep group's scale); each axis is re-attached to the scale of the same path here (a
-    scale inside the case: its copy).
-    """
-    source.file.copy(source, parent, name=name)
-    target = parent[name]
-    axes: list[tuple[str, int, str]] = []
-
-    def collect(rel: str, obj) -> None:
-        if isinstance(obj, h5py.Dataset) and "DIMENSION_LIST" in obj.attrs:
-            for axis, dim in enumerate(obj.dims):
-                if len(dim):
-                    scale = dim[0].name
-                    inside = scale == source.name or scale.startswith(source.name + "/")
-                    where = target.name + scale[len(source.name):] if inside else scale
-                    axes.append((rel, axis, where))
-
-    source.visititems(collect)
-
-    def strip(_rel: str, obj) -> None:
-        if isinstance(obj, h5py.Dataset):
-            for attr in _SCALE_REFERENCE_ATTRS:
-                if attr in obj.attrs:
-                    del obj.attrs[attr]
-
-    target.visititems(strip)
-    for rel, axis, where in axes:
-        target[rel].dims[axis].attach_scale(parent.file[where])
 
 
 def finish_case_sweep_file(path: Path, layout: CaseSweepLayout, status: str,

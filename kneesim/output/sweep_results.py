@@ -51,7 +51,7 @@ import h5py
 import numpy as np
 import yaml
 
-from kneesim.analysis.modes import LINEARISATIONS, ModalAnalysis
+from kneesim.analysis.modes import LINEARISATIONS
 from kneesim.errors import KneesimUserError
 from kneesim.model.knee import FIBRE_NAMES
 from kneesim.output.hdf5 import (
@@ -85,8 +85,16 @@ from kneesim.output.sweep_parameters import (
     write_parameter_columns,
     write_parameter_scales,
 )
+from kneesim.output.sweep_tables import (
+    PreviousSweep,
+    RunColumn,
+    RunTable,
+    attribute,
+    create_columns,
+    write_row,
+)
 
-if TYPE_CHECKING:  # what a condition record holds; the exercises sit above this module
+if TYPE_CHECKING:  # what a condition stage gives; the exercises sit above this module
     from kneesim.exercises.seated import SeatedEquilibrium
 
 SWEEP_FORMAT = "kneesim-sweep"
@@ -96,32 +104,43 @@ STATUS_NAMES = {v: k for k, v in STATUS_CODES.items()}
 #: Modes stored per condition and model: 2 nq eigenvalues at most (nq = 2 bone rotations).
 MAX_MODES = 4
 
-#: Run-table columns written from a CaseRecord: attribute, dataset, units, description.
+#: Run-table columns written from a CaseRecord, in order (after the grid coordinates).
 RUN_COLUMNS = (
-    ("status", "status", "1", "ok | failed | pending"),
-    ("message", "message", "1", "why a case failed or is not steady"),
-    ("steady_state_reached", "steady_state_reached", "1", "amplitude settled (0/1)"),
-    ("relative_amplitude", "relative_amplitude", "1", "femur CoM Y / ankle amplitude"),
-    ("harmonic_relative_amplitude", "harmonic_relative_amplitude", "1", "first harmonic"),
-    ("harmonic_phase_rad", "phase", "rad", "first-harmonic phase of the femur"),
-    ("t_reached_s", "t_reached", "s", "simulated time reached"),
-    ("wall_time_s", "wall_time", "s", "wall time of the case in its worker"),
-    ("n_rhs", "n_rhs", "1", "right-hand-side evaluations"),
-    ("n_accepted", "n_accepted", "1", "accepted steps"),
-    ("n_rejected", "n_rejected", "1", "rejected steps"),
-    ("peak_contact_force_n", "peak_contact_force", "N", "largest contact force, whole run"),
-    ("alpha_clipped_fraction", "alpha_clipped_fraction", "1",
-     "fraction of fibre samples with the strain rate outside the fitted range"),
-    ("worker", "worker", "1", "host:pid of the worker that ran the case"),
+    RunColumn("status", "1", "pending", "ok | failed | pending", attribute("status")),
+    RunColumn("message", "1", "", "why a case failed or is not steady", attribute("message")),
+    RunColumn("steady_state_reached", "1", False, "amplitude settled (0/1)",
+              attribute("steady_state_reached")),
+    RunColumn("relative_amplitude", "1", np.nan, "femur CoM Y / ankle amplitude",
+              attribute("relative_amplitude")),
+    RunColumn("harmonic_relative_amplitude", "1", np.nan, "first harmonic",
+              attribute("harmonic_relative_amplitude")),
+    RunColumn("phase", "rad", np.nan, "first-harmonic phase of the femur",
+              attribute("harmonic_phase_rad")),
+    RunColumn("t_reached", "s", np.nan, "simulated time reached", attribute("t_reached_s")),
+    RunColumn("wall_time", "s", np.nan, "wall time of the case in its worker",
+              attribute("wall_time_s")),
+    RunColumn("n_rhs", "1", 0, "right-hand-side evaluations", attribute("n_rhs")),
+    RunColumn("n_accepted", "1", 0, "accepted steps", attribute("n_accepted")),
+    RunColumn("n_rejected", "1", 0, "rejected steps", attribute("n_rejected")),
+    RunColumn("peak_contact_force", "N", np.nan, "largest contact force, whole run",
+              attribute("peak_contact_force_n")),
+    RunColumn("alpha_clipped_fraction", "1", np.nan,
+              "fraction of fibre samples with the strain rate outside the fitted range",
+              attribute("alpha_clipped_fraction")),
+    RunColumn("worker", "1", "", "host:pid of the worker that ran the case",
+              attribute("worker")),
+    RunColumn("peak_fibre_force", "N", np.nan, "largest force per fibre, whole run",
+              attribute("peak_fibre_force_n"), dims=("fibre",)),
 )  # fmt: skip
+#: Grid arrays (condition, model, frequency): a run-table column placed on the grid, with
+#: its units and description.
 GRID_VARIABLES = (
-    ("relative_amplitude", "relative_amplitude", "1",
+    ("relative_amplitude", "1",
      "femur CoM Y amplitude / ankle amplitude (half peak-to-peak, steady state)"),
-    ("harmonic_relative_amplitude", "harmonic_relative_amplitude", "1",
-     "first-harmonic amplitude ratio"),
-    ("harmonic_phase_rad", "phase", "rad", "first-harmonic phase of the femur (vs ankle)"),
-    ("peak_contact_force_n", "peak_contact_force", "N", "largest contact force, whole run"),
-    ("wall_time_s", "wall_time", "s", "wall time of the case"),
+    ("harmonic_relative_amplitude", "1", "first-harmonic amplitude ratio"),
+    ("phase", "rad", "first-harmonic phase of the femur (vs ankle)"),
+    ("peak_contact_force", "N", "largest contact force, whole run"),
+    ("wall_time", "s", "wall time of the case"),
 )  # fmt: skip
 
 
@@ -163,19 +182,6 @@ HISTORY_LAYOUT = (
     Field("contact/tibiofemoral/area", "m^2", ("time",), "overlap area",
           _key("contact/tibiofemoral/area")),
 )  # fmt: skip
-
-
-@dataclass
-class ConditionRecord:
-    """What a condition task produced."""
-
-    hash: str
-    status: str
-    message: str
-    equilibrium: SeatedEquilibrium | None
-    modes: dict[str, ModalAnalysis] = field(default_factory=dict)  # "model/linearisation"
-    wall_time_s: float = 0.0
-    condition_index: int = -1
 
 
 @dataclass
@@ -255,8 +261,10 @@ class SweepLayout:
 
 
 def create_sweep_file(path: Path, layout: SweepLayout, header: dict,
-                      condition_meta: list[dict], reused: list[CaseRecord]) -> None:  # fmt: skip
-    """Write a new sweep file: header, coordinates, pending cases and the ``reused`` ones.
+                      condition_meta: list[dict], previous: PreviousSweep | None = None,
+                      reused: list[tuple[int, int]] = ()) -> None:  # fmt: skip
+    """Write a new sweep file: header, coordinates, pending cases and the ``reused`` ones
+    (``(case index, row in the previous file)``, copied from ``previous``).
 
     The reused cases (from ``--resume``) go into the same atomic write, so no moment exists
     at which the file on disk has lost them.
@@ -277,9 +285,16 @@ def create_sweep_file(path: Path, layout: SweepLayout, header: dict,
             if meta.get("parameters"):
                 g.attrs["parameters"] = meta["parameters"]
         f.create_group("cases")
-        for r in reused:
-            _write_case(f, layout, r, True, history_path(path, r.hash))
+        if reused:
+            rows = previous.copy(f, [(layout.case_ids[i], row) for i, row in reused])
+            for i in rows:
+                _place_case(f, layout, i, True)
         _update_counts(f)
+
+
+#: Where a nervous-leg sweep file keeps its rows and cases (``--resume`` copies the
+#: result columns of a reused row).
+RUN_TABLE = RunTable("", "case", "case_hash", tuple(c.name for c in RUN_COLUMNS))
 
 
 def _write_coordinates(f: h5py.File, layout: SweepLayout) -> None:
@@ -292,7 +307,7 @@ def _write_coordinates(f: h5py.File, layout: SweepLayout) -> None:
     dims = (*swept, cond, model, freq)
     shape = layout.full_shape
     nan = np.full(shape, np.nan)
-    for _, name, units, description in GRID_VARIABLES:
+    for name, units, description in GRID_VARIABLES:
         write_dims(f, name, nan, units, dims, description)
     write_flag(f, "steady_state_reached", np.zeros(shape, dtype=bool),
                "steady state reached", dims)
@@ -312,7 +327,7 @@ def _write_coordinates(f: h5py.File, layout: SweepLayout) -> None:
 def _write_run_table(f: h5py.File, layout: SweepLayout) -> None:
     runs = f.create_group("runs")
     case = write_scale(runs, "case", string_array(layout.case_ids), "1", "case id")
-    fibre = write_scale(runs, "fibre", string_array(FIBRE_NAMES), "1", "ligament fibre")
+    write_scale(runs, "fibre", string_array(FIBRE_NAMES), "1", "ligament fibre")
     n = len(layout.case_ids)
     idx = layout.case_grid_index
     write_dims(runs, "case_hash", string_array(layout.case_hashes), "1", (case,),
@@ -327,19 +342,7 @@ def _write_run_table(f: h5py.File, layout: SweepLayout) -> None:
     write_dims(runs, "amplitude", amplitudes, "m", (case,))
     if layout.parameters:
         write_parameter_columns(runs, layout.parameters, layout.case_point, case)
-    for attr, name, units, description in RUN_COLUMNS:
-        if attr in ("status", "message", "worker"):
-            data = string_array(["pending" if attr == "status" else ""] * n)
-        elif attr == "steady_state_reached":
-            data = np.zeros(n, dtype=bool)  # a flag, as in every kneesim file
-        elif attr.startswith("n_"):
-            data = np.zeros(n, dtype=np.int64)
-        else:
-            data = np.full(n, np.nan)
-        write_dims(runs, name, data, units, (case,), description)
-    write_dims(runs, "peak_fibre_force", np.full((n, len(FIBRE_NAMES)), np.nan), "N",
-               (case, fibre),
-         "largest force per fibre, whole run")  # fmt: skip
+    create_columns(runs, RUN_COLUMNS, n)
     write_flag(runs, "reused", np.zeros(n, dtype=bool), "taken from --resume", (case,))
 
 
@@ -350,15 +353,16 @@ def _update_counts(f: h5py.File) -> None:
     f.attrs["n_reused"] = int(np.sum(f["runs/reused"][...]))
 
 
-def write_condition(path: Path, index: int, record: ConditionRecord) -> None:
-    """A condition's status, equilibrium and modes."""
+def write_condition(path: Path, index: int, status: str, message: str, wall_time_s: float,
+                    equilibrium: SeatedEquilibrium | None) -> None:  # fmt: skip
+    """A condition's status, message, wall time [s] and seated equilibrium."""
     with atomic_h5(path, mode="a") as f:
         g = f["conditions"][f"{index:02d}"]
-        g.attrs["status"] = record.status
-        g.attrs["message"] = record.message
-        g.attrs["wall_time_s"] = record.wall_time_s
-        if record.equilibrium is not None:
-            write_equilibrium(g.create_group("equilibrium"), record.equilibrium)
+        g.attrs["status"] = status
+        g.attrs["message"] = message
+        g.attrs["wall_time_s"] = wall_time_s
+        if equilibrium is not None:
+            write_equilibrium(g.create_group("equilibrium"), equilibrium)
 
 
 def write_cases(path: Path, layout: SweepLayout, records: list[CaseRecord],
@@ -389,27 +393,34 @@ def _write_history(target: Path, histories: dict[str, np.ndarray]) -> None:
         ))  # fmt: skip
 
 
+def _place_case(f: h5py.File, layout: SweepLayout, i: int, reused: bool) -> None:
+    """Put run-table row ``i`` on the grid arrays and stamp its case group with the grid's
+    coordinates (a fresh case and one copied by ``--resume`` alike)."""
+    at = layout.case_index(i)
+    runs = f["runs"]
+    runs["reused"][i] = int(reused)
+    for name, _, _ in GRID_VARIABLES:
+        f[name][at] = runs[name][i]
+    f["steady_state_reached"][at] = int(runs["steady_state_reached"][i])
+    f["status"][at] = STATUS_CODES[runs["status"].asstr()[i]]
+    c, m, _ = (int(x) for x in layout.case_grid_index[i])
+    g = f["cases"][layout.case_ids[i]]
+    g.attrs.update(condition=layout.conditions[c], model=layout.models[m], reused=reused)
+    if layout.parameters:
+        g.attrs["parameters"] = point_label(layout.parameters, layout.point_of_case(i))
+
+
 def _write_case(f: h5py.File, layout: SweepLayout, r: CaseRecord, reused: bool,
                 history: Path) -> None:  # fmt: skip
     i = r.index
-    c, m, k = (int(x) for x in layout.case_grid_index[i])
-    at = layout.case_index(i)
-    runs = f["runs"]
-    for attr, name, _, _ in RUN_COLUMNS:
-        runs[name][i] = getattr(r, attr)
-    runs["peak_fibre_force"][i] = r.peak_fibre_force_n
-    runs["reused"][i] = int(reused)
-    for attr, name, _, _ in GRID_VARIABLES:
-        f[name][at] = getattr(r, attr)
-    f["steady_state_reached"][at] = int(r.steady_state_reached)
-    f["status"][at] = STATUS_CODES[r.status]
+    write_row(f["runs"], i, RUN_COLUMNS, r)
     case_id = layout.case_ids[i]
     if case_id in f["cases"]:
         del f["cases"][case_id]
     g = f["cases"].create_group(case_id)
     g.attrs.update({
-        "hash": r.hash, "condition": layout.conditions[c], "model": layout.models[m],
-        "frequency_hz": r.frequency_hz, "amplitude_m": r.amplitude_m, "status": r.status,
+        "hash": r.hash, "frequency_hz": r.frequency_hz, "amplitude_m": r.amplitude_m,
+        "status": r.status,
         "message": r.message, "steady_state_reached": r.steady_state_reached,
         "relative_amplitude": r.relative_amplitude,
         "harmonic_relative_amplitude": r.harmonic_relative_amplitude,
@@ -417,10 +428,9 @@ def _write_case(f: h5py.File, layout: SweepLayout, r: CaseRecord, reused: bool,
         "viscoelastic": r.viscoelastic, "alpha_clipped_fraction": r.alpha_clipped_fraction,
         "peak_contact_force_n": r.peak_contact_force_n, "solver_n_rhs": r.n_rhs,
         "solver_n_accepted": r.n_accepted, "solver_n_rejected": r.n_rejected,
-        "solver_wall_time_s": r.wall_time_s, "worker": r.worker, "reused": reused,
+        "solver_wall_time_s": r.wall_time_s, "worker": r.worker,
     })  # fmt: skip
-    if layout.parameters:
-        g.attrs["parameters"] = point_label(layout.parameters, layout.point_of_case(i))
+    _place_case(f, layout, i, reused)
     write_scale(g, "period", np.arange(len(r.period_amplitudes_m), dtype=np.int64), "1",
                 "period number after the excitation ramp")  # fmt: skip
     write_dims(g, "period_amplitude", r.period_amplitudes_m, "m", ("period",),
@@ -583,7 +593,7 @@ def _table(g: h5py.Group) -> dict[str, np.ndarray]:
 def read_sweep(path: Path) -> SweepData:
     """Everything but histories, as numpy arrays."""
     with open_sweep(path) as f:
-        grid = {name: f[name][...] for _, name, _, _ in GRID_VARIABLES}
+        grid = {name: f[name][...] for name, _, _ in GRID_VARIABLES}
         grid["steady_state_reached"] = f["steady_state_reached"][...]
         grid["status"] = f["status"][...]
         analysis = f.get("analysis")
@@ -600,32 +610,3 @@ def read_sweep(path: Path) -> SweepData:
             if analysis is not None else "",
             parameters=read_parameters(f),
         )  # fmt: skip
-
-
-def read_finished_cases(path: Path) -> dict[str, CaseRecord]:
-    """Cases with status ok of an earlier (possibly interrupted) sweep, by case hash."""
-    out: dict[str, CaseRecord] = {}
-    with open_sweep(path) as f:
-        runs = _table(f["runs"])
-        for i, case_id in enumerate(runs["case"]):
-            if runs["status"][i] != "ok" or case_id not in f["cases"]:
-                continue
-            g = f["cases"][case_id]
-            out[str(runs["case_hash"][i])] = CaseRecord(
-                hash=str(runs["case_hash"][i]), status="ok", message=str(runs["message"][i]),
-                frequency_hz=float(g.attrs["frequency_hz"]),
-                amplitude_m=float(g.attrs["amplitude_m"]),
-                viscoelastic=bool(g.attrs["viscoelastic"]),
-                steady_state_reached=bool(runs["steady_state_reached"][i]),
-                relative_amplitude=float(runs["relative_amplitude"][i]),
-                harmonic_relative_amplitude=float(runs["harmonic_relative_amplitude"][i]),
-                harmonic_phase_rad=float(runs["phase"][i]),
-                t_reached_s=float(runs["t_reached"][i]), wall_time_s=float(runs["wall_time"][i]),
-                n_rhs=int(runs["n_rhs"][i]), n_accepted=int(runs["n_accepted"][i]),
-                n_rejected=int(runs["n_rejected"][i]),
-                peak_contact_force_n=float(runs["peak_contact_force"][i]),
-                alpha_clipped_fraction=float(runs["alpha_clipped_fraction"][i]),
-                peak_fibre_force_n=np.asarray(runs["peak_fibre_force"][i]),
-                period_amplitudes_m=g["period_amplitude"][...], worker=str(runs["worker"][i]),
-            )  # fmt: skip
-    return out

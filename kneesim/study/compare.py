@@ -18,7 +18,7 @@ sweeps whose grids list the same cases in another order still compare:
 * knee-extension sweeps: per (condition, model) the status, the time the run stopped and
   the peak ACL, PCL, tibio-femoral and patello-femoral forces;
 * other case-by-case sweeps (passive flexion, laxity): per case the status, and every
-  common-grid value keyed by its coordinates (:func:`kneesim.study.case_sweep.case_sweep_values`).
+  common-grid value keyed by its coordinates (:func:`kneesim.study.sweep.case_sweep_values`).
 
 Tolerances must be finite and non-negative; two files that share no compared value (two
 files holding nothing comparable) are an error, never "0 values compared" and a pass. A
@@ -48,8 +48,8 @@ from kneesim.output.extension_sweep_results import EXTENSION_SWEEP_FORMAT, exten
 from kneesim.output.hdf5 import open_for_reading
 from kneesim.output.result_files import check_result_file, reading_result
 from kneesim.output.sweep_results import STATUS_NAMES, SWEEP_FORMAT, read_sweep
-from kneesim.study.case_sweep import case_sweep_layout, case_sweep_values
 from kneesim.study.schema import condition_label
+from kneesim.study.sweep import case_sweep_layout, case_sweep_values
 
 DEFAULT_RTOL = 1e-6
 DEFAULT_ATOL = 1e-9

@@ -1,6 +1,9 @@
-"""The sweep grid: (swept parameters x) ligament conditions x ligament models x frequencies.
+"""The sweep grid of any exercise: (swept parameters x) ligament conditions x ligament
+models x the points of the exercise's axis (the nervous leg: its excitation frequencies).
 
-Each case is one nervous-leg run from its condition's seated equilibrium. Every case and
+The exercise's sweep plug-in (:mod:`kneesim.exercises.sweeping`) supplies the axis, the
+ligament models it has, its condition stage and what a condition's hash depends on. Every
+case and
 every condition carries a hash of its resolved inputs and the kneesim version
 (:mod:`kneesim.study.hashing`), which ``--resume`` uses to find finished work.
 
@@ -26,8 +29,9 @@ from kneesim.config.limits import MAX_FREQUENCIES
 from kneesim.config.settings import OVERRIDES_KEY, apply_settings
 from kneesim.config.yaml_io import validation_error_to_user_error
 from kneesim.errors import KneesimUserError
-from kneesim.exercises.base import build_knee, solver_options
-from kneesim.exercises.nervous_leg import NervousLegSettings, case_settings
+from kneesim.exercises.base import Exercise, build_knee, solver_options
+from kneesim.exercises.registry import get_exercise
+from kneesim.exercises.sweeping import AxisPoint
 from kneesim.model.integrate import SolverOptions
 from kneesim.model.knee import KneeModel, resolve_strengths
 from kneesim.output.sweep_parameters import (
@@ -38,7 +42,7 @@ from kneesim.output.sweep_parameters import (
 )
 from kneesim.output.sweep_parameters import n_points as count_points
 from kneesim.parameters.schema import ParameterSet
-from kneesim.study.hashing import case_hash, condition_hash, knee_fingerprint
+from kneesim.study.hashing import case_hash, knee_fingerprint, strengths_hash
 from kneesim.study.schema import ConditionSpec, SweepScenario
 
 #: Frequencies of a ``start:stop:step`` range within this fraction of a step of ``stop``
@@ -49,7 +53,9 @@ RANGE_STOP_SLACK = 1e-9
 @dataclass(frozen=True)
 class Condition:
     """A ligament condition at one parameter point: its label, deficiencies, per-fibre
-    strengths, and its knee (``index`` counts over points and conditions, point-major)."""
+    strengths, its knee (``index`` counts over points and conditions, point-major), the
+    scenario's knee flexion [rad] and the settings of the exercise's condition stage (None
+    without one)."""
 
     index: int
     label: str
@@ -59,25 +65,28 @@ class Condition:
     point: int = 0
     knee: str = ""
     flexion_rad: float = float("nan")
+    stage: Any = None
 
 
 @dataclass(frozen=True)
 class CaseSpec:
-    """One case of the grid, fully resolved."""
+    """One case of the grid, fully resolved: its condition, model and point of the
+    exercise's axis (``axis_label`` names it, "" for a one-point axis)."""
 
     index: int
     case_id: str
     condition_index: int
     model_index: int
-    frequency_index: int
+    axis_index: int
     model: str
-    settings: NervousLegSettings
+    settings: Any
     options: SolverOptions
     save_histories: bool
     hash: str
     point: int = 0
     #: Index into ``SweepGrid.conditions`` (over points and conditions).
     grid_condition: int = -1
+    axis_label: str = ""
 
     @property
     def viscoelastic(self) -> bool:
@@ -86,34 +95,43 @@ class CaseSpec:
 
 @dataclass(frozen=True)
 class SweepGrid:
-    """The resolved grid and the knees it runs on (one per parameter point).
+    """The resolved grid of any sweepable exercise and the knees it runs on (one per
+    parameter point): conditions x models x the points of the exercise's axis.
 
     ``conditions`` lists every condition at every point (point-major); ``labels`` are the
-    condition labels of one point. Without swept parameters there is one point, one knee
-    (``knee``) and ``conditions`` are the labels' conditions.
+    condition labels of one point; ``axis`` the exercise's axis at every point. Without
+    swept parameters there is one point, one knee (``knee``) and ``conditions`` are the
+    labels' conditions.
     """
 
     scenario: SweepScenario
     source: str
+    exercise: Exercise
     knee: KneeModel
     parameters_yaml: str
     flexion_rad: float
     conditions: tuple[Condition, ...]
     models: tuple[str, ...]
-    frequencies_hz: tuple[float, ...]
-    amplitudes_m: tuple[float, ...]
+    axis: tuple[tuple[AxisPoint, ...], ...]
     cases: tuple[CaseSpec, ...]
+    options: dict[str, SolverOptions]
     parameters: tuple[SweptParameter, ...] = ()
     knees: dict[str, KneeModel] | None = None
     labels: tuple[str, ...] = ()
-    #: Ankle amplitudes per point and frequency [m] (point, frequency).
-    point_amplitudes_m: np.ndarray | None = None
 
-    def case_at(self, condition: int, model: int, frequency: int, point: int = 0) -> CaseSpec:
-        n_cond = len(self.labels) or len(self.conditions)
-        flat = point * n_cond + condition
-        return self.cases[(flat * len(self.models) + model) * len(self.frequencies_hz)
-                          + frequency]  # fmt: skip
+    def case_at(self, condition: int, model: int, axis: int, point: int = 0) -> CaseSpec:
+        flat = point * len(self.labels) + condition
+        return self.cases[(flat * len(self.models) + model) * len(self.axis[0]) + axis]
+
+    @property
+    def frequencies_hz(self) -> tuple[float, ...]:
+        """An axis of excitation frequencies (the nervous leg's) [Hz]."""
+        return tuple(p.settings.frequency_hz for p in self.axis[0])
+
+    @property
+    def amplitudes_m(self) -> tuple[float, ...]:
+        """The ankle amplitude at each excitation frequency of the first point [m]."""
+        return tuple(p.settings.amplitude_m for p in self.axis[0])
 
     @property
     def n_points(self) -> int:
@@ -122,6 +140,10 @@ class SweepGrid:
     def knee_of(self, condition: Condition) -> KneeModel:
         """The knee a condition runs on."""
         return (self.knees or {}).get(condition.knee, self.knee)
+
+    def executor_knees(self) -> KneeModel | dict[str, KneeModel]:
+        """What the executor holds: the knee, or every parameter point's knee by name."""
+        return self.knees if self.parameters else self.knee
 
 
 # ------------------------------------------------------------------------ swept parameters
@@ -327,56 +349,72 @@ def resolved_conditions(scenario: SweepScenario, source: str) -> list[ConditionS
     return specs
 
 
+def grid_models(exercise: Exercise, scenario: SweepScenario, source: str) -> tuple[str, ...]:
+    """The ligament models of the grid: ``sweep.models``, less those the exercise has not."""
+    models = tuple(scenario.sweep.models)
+    own = exercise.sweep.models
+    if own is None:
+        return models
+    kept = tuple(m for m in models if m in own)
+    if not kept:
+        raise KneesimUserError(f"the {exercise.title} uses the {', '.join(own)} ligament law "
+                               f"only; set sweep.models (--model) to {own[0]} or leave it out",
+                               source=source, key="sweep.models")  # fmt: skip
+    return kept
+
+
 def build_grid(scenario: SweepScenario, source: Path | str) -> SweepGrid:
-    """Resolve a sweep scenario into conditions and cases (builds one knee per parameter
-    point; one knee without swept parameters)."""
+    """Resolve a sweep scenario into conditions and cases through its exercise's sweep
+    plug-in (builds one knee per parameter point; one knee without swept parameters)."""
     source = str(source)
+    exercise = get_exercise(scenario.exercise, source)
+    plugin = exercise.sweep
     parameters = swept_parameters(scenario)
     specs = resolved_conditions(scenario, source)
-    models = tuple(scenario.sweep.models)
-    save = scenario.output.save_histories
+    models = grid_models(exercise, scenario, source)
+    save = plugin.stores_histories(scenario)
+    strengths_of = [tuple(float(s) for s in resolve_strengths(dict(spec.deficiencies), source))
+                    for spec in specs]  # fmt: skip
     conditions: list[Condition] = []
     cases: list[CaseSpec] = []
     knees: dict[str, KneeModel] = {}
-    first: tuple[KneeModel, str, float] | None = None
-    amplitudes, frequencies = [], None
+    axes, first = [], None
     for point in parameter_points(scenario, source):
         base = point.scenario.base_scenario()
         knee, parameters_yaml = point_knee(scenario, point, source)
+        exercise.check_knee(knee, source)
         fingerprint = knee_fingerprint(knee, parameters_yaml)
-        knee_key = f"point_{point.index}" if parameters else ""
-        knees[knee_key] = knee
+        knees[f"point_{point.index}" if parameters else ""] = knee
+        options = {model: solver_options(base, model) for model in models}
         flexion_rad = float(np.radians(base.knee.flexion_deg))
-        first = first or (knee, parameters_yaml, flexion_rad)
-        settings = [case_settings(base, k) for k in range(len(base.excitation.frequencies_hz))]
-        frequencies = frequencies or tuple(s.frequency_hz for s in settings)
-        amplitudes.append([s.amplitude_m for s in settings])
+        first = first or (knee, parameters_yaml, flexion_rad, options)
+        axis = plugin.axis(exercise, base, source)
+        axes.append(axis)
+        stage = None if plugin.stage is None else plugin.stage.settings(base, models,
+                                                                       point.scenario)
         swept = point_hash_values(parameters, point.index)
         for c, spec in enumerate(specs):
-            deficiencies = dict(spec.deficiencies)
-            strengths = tuple(float(s) for s in resolve_strengths(deficiencies, source))
-            cond = Condition(len(conditions), spec.label, deficiencies, strengths,
-                             condition_hash(fingerprint, strengths, flexion_rad, swept),
-                             point.index, knee_key, flexion_rad)  # fmt: skip
+            cond = Condition(len(conditions), spec.label, dict(spec.deficiencies),
+                             strengths_of[c], strengths_hash(fingerprint, strengths_of[c], swept,
+                                                             plugin.condition_inputs(base)),
+                             point.index, f"point_{point.index}" if parameters else "",
+                             flexion_rad, stage)  # fmt: skip
             conditions.append(cond)
             for m, model in enumerate(models):
-                options = solver_options(base, model)
-                for k, st in enumerate(settings):
-                    index = len(cases)
+                for k, at in enumerate(axis):
                     cases.append(CaseSpec(
-                        index=index, case_id=f"case_{index:04d}", condition_index=c,
-                        model_index=m, frequency_index=k, model=model, settings=st,
-                        options=options, save_histories=save,
-                        hash=case_hash(cond.hash, model, st, options, save),
-                        point=point.index, grid_condition=cond.index,
+                        index=len(cases), case_id=f"case_{len(cases):04d}", condition_index=c,
+                        model_index=m, axis_index=k, model=model, settings=at.settings,
+                        options=options[model], save_histories=save,
+                        hash=case_hash(cond.hash, model, at.settings, options[model], save),
+                        point=point.index, grid_condition=cond.index, axis_label=at.label,
                     ))  # fmt: skip
-    knee, parameters_yaml, flexion_rad = first
+    knee, parameters_yaml, flexion_rad, options = first
     return SweepGrid(
-        scenario=scenario, source=source, knee=knee, parameters_yaml=parameters_yaml,
-        flexion_rad=flexion_rad, conditions=tuple(conditions), models=models,
-        frequencies_hz=frequencies, amplitudes_m=tuple(amplitudes[0]), cases=tuple(cases),
+        scenario=scenario, source=source, exercise=exercise, knee=knee,
+        parameters_yaml=parameters_yaml, flexion_rad=flexion_rad, conditions=tuple(conditions),
+        models=models, axis=tuple(axes), cases=tuple(cases), options=options,
         parameters=parameters, knees=knees, labels=tuple(c.label for c in specs),
-        point_amplitudes_m=np.asarray(amplitudes, dtype=float),
     )  # fmt: skip
 
 

@@ -64,21 +64,21 @@ def condition_hash(knee_hash: str, strengths: Sequence[float], flexion_rad: floa
                    swept: dict[str, Any] | None = None) -> str:  # fmt: skip
     """Hash of what a condition's seated equilibrium and modes depend on (``swept``: the
     values of the point's swept keys, if any)."""
-    return _digest(_swept({
-        "kneesim_version": kneesim.__version__, "code": package_digest(),
-        "record": CASE_RECORD_VERSION,
-        "knee": knee_hash, "strengths": _floats(strengths), "flexion_rad": repr(flexion_rad),
-    }, swept))  # fmt: skip
+    return strengths_hash(knee_hash, strengths, swept, {"flexion_rad": flexion_rad})
 
 
 def strengths_hash(knee_hash: str, strengths: Sequence[float],
-                   swept: dict[str, Any] | None = None) -> str:  # fmt: skip
+                   swept: dict[str, Any] | None = None,
+                   inputs: dict[str, Any] | None = None) -> str:  # fmt: skip
     """Hash of a knee under a ligament condition (a case's settings are hashed with it;
-    ``swept``: the values of the point's swept keys, if any)."""
-    return _digest(_swept({
+    ``swept``: the values of the point's swept keys, if any; ``inputs``: what else the
+    condition depends on, e.g. the seated flexion of the nervous leg's equilibrium)."""
+    payload = {
         "kneesim_version": kneesim.__version__, "code": package_digest(),
         "record": CASE_RECORD_VERSION, "knee": knee_hash, "strengths": _floats(strengths),
-    }, swept))  # fmt: skip
+    }  # fmt: skip
+    payload.update({key: repr(value) for key, value in (inputs or {}).items()})
+    return _digest(_swept(payload, swept))
 
 
 def _fields(settings: Any) -> dict[str, Any]:

@@ -16,15 +16,12 @@ from kneesim.config.scenario import ScenarioBase
 from kneesim.errors import KneesimUserError
 from kneesim.exercises.base import resolve_parameter_file
 from kneesim.exercises.registry import get_exercise, load_scenario
-from kneesim.output.case_sweep_results import finished_hashes, previous_cases
 from kneesim.output.result_files import (
     PLOTTABLE_FORMATS,
-    SWEEP_FORMAT,
     check_output,
     check_result_file,
     reading_result,
 )
-from kneesim.output.sweep_results import read_finished_cases
 from kneesim.parameters import DEFAULT_SET_NAME, apply_overrides, data_path, parameter_set_path
 
 
@@ -91,7 +88,6 @@ def check_sweep_output(scenario, source: str, output: Path | None, resume: bool,
     check_sweep_work(scenario, source, force)
     configured_time_limit_s()
     kind = sweep_format(scenario.exercise, source)
-    layout = get_exercise(scenario.exercise, source).sweep_layout
     source_path = Path(source) if source and Path(source).is_file() else None
     inputs = [file for sc in _point_scenarios(scenario, source)
               for file in run_input_files(sc.base_scenario(), source_path)]  # fmt: skip
@@ -99,16 +95,15 @@ def check_sweep_output(scenario, source: str, output: Path | None, resume: bool,
     if resume and out.exists():
         check_output(out, kind, inputs, force=False, key=key)
         check_result_file(out, (kind,))
-        _check_resumable(out, layout)
+        _check_resumable(out, scenario, source)
     else:
         check_output(out, kind, inputs, force=force, key=key)
     return out
 
 
 def sweep_format(exercise: str, source: str) -> str:
-    """The file format of the exercise's sweeps (its case layout's, or the nervous leg's)."""
-    layout = get_exercise(exercise, source).sweep_layout
-    return SWEEP_FORMAT if layout is None else layout.format
+    """The file format of the exercise's sweeps (its sweep plug-in's)."""
+    return get_exercise(exercise, source).sweep.format
 
 
 def _point_scenarios(scenario, source: str) -> list:
@@ -130,17 +125,12 @@ def check_sweep_work(scenario, source: str, force: bool = False) -> None:
     check_work(max(estimates, key=lambda e: e.steps), source, force)
 
 
-def _check_resumable(path: Path, layout) -> None:
-    """Read the finished cases an earlier sweep file offers, as ``--resume`` will
-    (``layout``: the exercise's case-sweep layout, None for the nervous leg's sweeps)."""
+def _check_resumable(path: Path, scenario, source: str) -> None:
+    """Read the finished cases an earlier sweep file offers, as ``--resume`` will."""
     with reading_result(path):
-        if layout is None:
-            read_finished_cases(path)
-        else:
-            previous = previous_cases(path, layout)
-            if previous is not None:
-                with previous:
-                    finished_hashes(previous, layout)
+        previous = get_exercise(scenario.exercise, source).sweep.previous(path)
+        if previous is not None:
+            previous.close()
 
 
 def check_plot(result: Path, output: Path | None) -> None:

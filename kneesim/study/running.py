@@ -1,7 +1,6 @@
 """What every sweep runner shares: execution settings, progress reporting, the summary.
 
-Both engines (the nervous-leg frequency sweep, :mod:`kneesim.study.sweep`, and the
-case-by-case sweep, :mod:`kneesim.study.case_sweep`) run on these.
+The sweep engine (:mod:`kneesim.study.engine`) runs on these for every exercise.
 """
 
 from __future__ import annotations
@@ -62,14 +61,9 @@ class SweepSummary:
     wall_time_s: float = 0.0
     executor: str = ""
     failures: list[dict] = field(default_factory=list)
-    peaks: list[dict] = field(default_factory=list)
-    modes: dict[tuple[int, int, str], list] = field(default_factory=dict)
-    conditions: tuple[str, ...] = ()
-    models: tuple[str, ...] = ()
-    #: Labels of the parameter points (``key=value unit, ...``; ``("",)``: none swept).
-    points: tuple[str, ...] = ("",)
-    linearisation: str = "describing"
-    table: SummaryTable | None = None  # case-by-case sweeps: the exercise's per-case table
+    #: The exercise's summary table (the nervous leg: resonances and modes; a case-by-case
+    #: exercise: one row per case); None if the file was never written.
+    table: SummaryTable | None = None
 
     @property
     def failed(self) -> bool:

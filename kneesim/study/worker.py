@@ -27,40 +27,15 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from kneesim.analysis.modes import LINEARISATIONS, ModalAnalysis
-from kneesim.config.limits import nervous_leg_periods, time_limit_s
-from kneesim.exercises.nervous_leg import (
-    NervousLegResult,
-    NervousLegSettings,
-    nervous_leg_model,
-    nervous_leg_modes,
-    run_nervous_leg,
-)
+from kneesim.config.limits import time_limit_s
 from kneesim.exercises.registry import get_exercise
-from kneesim.exercises.seated import SeatedEquilibrium, solve_seated_equilibrium
 from kneesim.model.assemble import BODY_ORDER, Fixed, assemble
 from kneesim.model.integrate import INTEGRATORS, SolverOptions, integrate
-from kneesim.model.kernel import (
-    CON_AREA,
-    CON_FX,
-    CON_FY,
-    FIB_ALPHA,
-    FIB_CLIPPED,
-    FIB_FORCE,
-    FIB_STRAIN_RATE,
-)
 from kneesim.model.knee import KneeModel
 from kneesim.model.record import record_details
-from kneesim.output.sweep_results import (
-    HISTORY_UNITS,
-    STATUS_FAILED,
-    STATUS_OK,
-    CaseRecord,
-    ConditionRecord,
-)
 from kneesim.study.interrupts import TimeLimitExceeded, time_limit, time_limit_message
 
-__all__ = ["HISTORY_UNITS", "STATUS_FAILED", "STATUS_OK", "CaseRecord", "ConditionRecord"]
+STATUS_OK, STATUS_FAILED = "ok", "failed"
 
 #: The knee a worker holds, or the knees of a sweep over parameters by name.
 Knees = KneeModel | Mapping[str, KneeModel]
@@ -77,53 +52,59 @@ class SweepTask(Protocol):
 
     def run(self, knee: KneeModel) -> Any: ...
     def failed(self, message: str) -> Any: ...
+    def expected_steps(self) -> float: ...
+
+
+class SweepRun(Protocol):
+    """What a finished record is delivered to (the engine's running sweep)."""
+
+    def stage_done(self, record: StageRecord) -> None: ...
+    def cases_done(self, records: list[ExerciseRecord]) -> None: ...
 
 
 @dataclass(frozen=True)
-class ConditionTask:
-    """Seated equilibrium (and linearised modes) of one ligament condition."""
+class StageTask:
+    """The prerequisite stage of one ligament condition (the exercise's
+    ``sweep.stage``; the nervous leg: seated equilibrium and linearised modes)."""
 
+    exercise: str
     condition_index: int
     hash: str
     strengths: tuple[float, ...]
-    flexion_rad: float
-    models: tuple[str, ...]
-    modes: bool
+    settings: Any
     knee: str = ""
 
-    def run(self, knee: KneeModel) -> ConditionRecord:
-        return solve_condition(knee, self)
+    def run(self, knee: KneeModel) -> StageRecord:
+        return run_stage(knee, self)
 
-    def failed(self, message: str) -> ConditionRecord:
-        return ConditionRecord(self.hash, STATUS_FAILED, message, None,
-                               condition_index=self.condition_index)  # fmt: skip
+    def failed(self, message: str) -> StageRecord:
+        return StageRecord(self.hash, STATUS_FAILED, message, condition_index=self.condition_index)
+
+    def expected_steps(self) -> float:
+        """A stage has no time integration: the floor of the default limit."""
+        return 0.0
 
 
-@dataclass(frozen=True)
-class CaseTask:
-    """One nervous-leg run from a solved equilibrium."""
+@dataclass
+class StageRecord:
+    """What a stage task produced: status, message, the stage's result (None if failed)."""
 
-    index: int
     hash: str
-    strengths: tuple[float, ...]
-    viscoelastic: bool
-    settings: NervousLegSettings
-    options: SolverOptions
-    save_histories: bool
-    equilibrium: SeatedEquilibrium
-    knee: str = ""
+    status: str
+    message: str
+    result: Any = None
+    wall_time_s: float = 0.0
+    condition_index: int = -1
 
-    def run(self, knee: KneeModel) -> CaseRecord:
-        return run_case(knee, self)
-
-    def failed(self, message: str) -> CaseRecord:
-        return failed_case(self, message)
+    def deliver(self, run: SweepRun, batch: list) -> None:
+        run.stage_done(self)
 
 
 @dataclass(frozen=True)
 class ExerciseTask:
-    """One case of an exercise swept case by case: one ``solve`` of the registered exercise
-    (its starting equilibrium is solved in the worker)."""
+    """One case of a sweep: run by the exercise's sweep plug-in
+    (:meth:`kneesim.exercises.sweeping.SweepPlugin.solve_case`) with its condition stage's
+    result, if the exercise has a stage; ``histories``: whether it stores its whole run."""
 
     exercise: str
     index: int
@@ -133,6 +114,8 @@ class ExerciseTask:
     settings: Any
     options: SolverOptions
     knee: str = ""
+    stage: Any = None
+    histories: bool = True
 
     def run(self, knee: KneeModel) -> ExerciseRecord:
         return run_exercise_case(knee, self)
@@ -140,10 +123,14 @@ class ExerciseTask:
     def failed(self, message: str) -> ExerciseRecord:
         return ExerciseRecord(self.hash, STATUS_FAILED, message, index=self.index)
 
+    def expected_steps(self) -> float:
+        """Least integrator steps of the case (the watchdog's work estimate)."""
+        return get_exercise(self.exercise).sweep.expected_steps(self.settings, self.options)
+
 
 @dataclass
 class ExerciseRecord:
-    """What an exercise task produced: the whole result (None if it failed to start)."""
+    """What a case produced: the plug-in's result (None if it failed to start)."""
 
     hash: str
     status: str
@@ -152,6 +139,9 @@ class ExerciseRecord:
     wall_time_s: float = 0.0
     worker: str = ""
     index: int = -1
+
+    def deliver(self, run: SweepRun, batch: list) -> None:
+        batch.append(self)
 
 
 def worker_name() -> str:
@@ -244,39 +234,21 @@ def run_task_limited_in_worker(task: SweepTask, limit_s: float | None):
     return run_task_limited(_WORKER_KNEE, task, limit_s)
 
 
-def expected_steps(task: SweepTask) -> float:
-    """Least integrator steps of a task (the work estimate of :mod:`kneesim.config.limits`).
-
-    A nervous-leg case runs at most its periods' worth of time; an exercise case with a
-    ``max_duration_s`` (the knee extension) at most that; equilibria, modes and
-    quasi-static exercises count 0 (their limit is the floor of the default).
-    """
-    if isinstance(task, CaseTask):
-        s = task.settings
-        periods = nervous_leg_periods(s.frequency_hz, s.ramp_periods, s.max_duration_s)
-        return periods / s.frequency_hz / task.options.max_step_s
-    duration = getattr(getattr(task, "settings", None), "max_duration_s", None)
-    options = getattr(task, "options", None)
-    if isinstance(duration, int | float) and options is not None:
-        return float(duration) / options.max_step_s
-    return 0.0
-
-
 def task_time_limit_s(task: SweepTask) -> float:
     """Wall-clock limit of a task [s] (``inf``: none); see
     :func:`kneesim.config.limits.time_limit_s`."""
-    return time_limit_s(expected_steps(task))
+    return time_limit_s(task.expected_steps())
 
 
 def run_exercise_case(knee: KneeModel, task: ExerciseTask) -> ExerciseRecord:
-    """One ``solve`` of the task's exercise; a failure is recorded, never raised."""
+    """One case of the task's exercise; a failure is recorded, never raised."""
     start = time.perf_counter()
     exercise = get_exercise(task.exercise)
     try:
-        result = exercise.solve(knee, np.asarray(task.strengths), task.viscoelastic,
-                                task.settings, task.options)  # fmt: skip
-        record = ExerciseRecord(task.hash, exercise.status(result),
-                                getattr(result, "message", ""), result)  # fmt: skip
+        outcome = exercise.sweep.solve_case(exercise, knee, np.asarray(task.strengths),
+                                            task.viscoelastic, task.settings, task.options,
+                                            task.stage, task.histories)  # fmt: skip
+        record = ExerciseRecord(task.hash, outcome.status, outcome.message, outcome.result)
     except Exception as exc:  # noqa: BLE001 - isolation: recorded, the sweep goes on
         record = ExerciseRecord(task.hash, STATUS_FAILED, f"{type(exc).__name__}: {exc}")
     record.wall_time_s = time.perf_counter() - start
@@ -285,90 +257,15 @@ def run_exercise_case(knee: KneeModel, task: ExerciseTask) -> ExerciseRecord:
     return record
 
 
-def solve_condition(knee: KneeModel, task: ConditionTask) -> ConditionRecord:
-    """Seated equilibrium of the condition, then its modes for each ligament model."""
+def run_stage(knee: KneeModel, task: StageTask) -> StageRecord:
+    """The stage of one condition; a failure is recorded, never raised."""
     start = time.perf_counter()
-    strengths = np.asarray(task.strengths)
+    stage = get_exercise(task.exercise).sweep.stage
     try:
-        eq = solve_seated_equilibrium(knee, strengths, task.flexion_rad)
+        outcome = stage.run(knee, np.asarray(task.strengths), task.settings)
+        record = StageRecord(task.hash, outcome.status, outcome.message, outcome.result)
     except Exception as exc:  # noqa: BLE001 - isolation: recorded, the sweep goes on
-        return ConditionRecord(task.hash, STATUS_FAILED, f"no seated equilibrium: {exc}", None,
-                               wall_time_s=time.perf_counter() - start,
-                               condition_index=task.condition_index)
-    modes: dict[str, ModalAnalysis] = {}
-    message = ""
-    if task.modes:
-        try:
-            for model in task.models:
-                visco = model == "viscoelastic"
-                for lin in LINEARISATIONS if visco else ("flat",):
-                    analysis = nervous_leg_modes(knee, strengths, visco, eq, lin)
-                    modes[f"{model}/{analysis.linearisation}"] = analysis
-        except Exception as exc:  # noqa: BLE001 - modes are analysis; the cases still run
-            message = f"modes not computed: {type(exc).__name__}: {exc}"
-    return ConditionRecord(task.hash, STATUS_OK, message, eq, modes,
-                           time.perf_counter() - start, task.condition_index)
-
-
-def run_case(knee: KneeModel, task: CaseTask) -> CaseRecord:
-    """One nervous-leg run; a failure (solver, exception) is recorded, never raised."""
-    start = time.perf_counter()
-    try:
-        model = nervous_leg_model(knee, np.asarray(task.strengths), task.viscoelastic,
-                                  task.equilibrium, task.settings)
-        result = run_nervous_leg(model, task.equilibrium, task.settings, task.options)
-        record = record_from_result(task, result)
-    except Exception as exc:  # noqa: BLE001 - isolation: recorded, the sweep goes on
-        record = failed_case(task, f"{type(exc).__name__}: {exc}")
+        record = StageRecord(task.hash, STATUS_FAILED, f"{type(exc).__name__}: {exc}")
     record.wall_time_s = time.perf_counter() - start
-    record.worker = worker_name()
-    record.index = task.index
+    record.condition_index = task.condition_index
     return record
-
-
-def failed_case(task: CaseTask, message: str) -> CaseRecord:
-    """Record of a case that did not run to the end."""
-    s = task.settings
-    return CaseRecord(task.hash, STATUS_FAILED, message, s.frequency_hz, s.amplitude_m,
-                      task.viscoelastic, index=task.index)
-
-
-def record_from_result(task: CaseTask, r: NervousLegResult) -> CaseRecord:
-    """Summaries of a run: steady response, peaks over the whole run, solver statistics."""
-    s = r.settings
-    contact = np.hypot(r.contact[:, 0, CON_FX], r.contact[:, 0, CON_FY])
-    record = CaseRecord(
-        hash=task.hash, status=r.status, message=r.message, frequency_hz=s.frequency_hz,
-        amplitude_m=s.amplitude_m, viscoelastic=task.viscoelastic,
-        steady_state_reached=bool(r.steady_state_reached),
-        relative_amplitude=float(r.relative_amplitude),
-        harmonic_relative_amplitude=float(r.harmonic_relative_amplitude),
-        harmonic_phase_rad=float(r.harmonic_phase_rad), t_reached_s=float(r.t_reached_s),
-        n_rhs=int(r.stats["n_rhs"]), n_accepted=int(r.stats["n_accepted"]),
-        n_rejected=int(r.stats["n_rejected"]),
-        peak_contact_force_n=float(np.max(contact)) if len(contact) else float("nan"),
-        alpha_clipped_fraction=float(np.mean(r.fibre[:, :, FIB_CLIPPED])) if len(r.fibre)
-        else float("nan"),
-        peak_fibre_force_n=r.fibre[:, :, FIB_FORCE].max(axis=0),
-        period_amplitudes_m=np.asarray(r.period_amplitudes_m, dtype=float),
-    )
-    if task.save_histories:
-        record.histories = case_histories(r)
-    return record
-
-
-def case_histories(r: NervousLegResult) -> dict[str, np.ndarray]:
-    """The time histories stored with ``--save-histories`` (see :data:`HISTORY_UNITS`)."""
-    nq = r.model.layout.nq
-    femur, tibia = BODY_ORDER.index("femur"), BODY_ORDER.index("tibia")
-    return {
-        "time": r.time_s, "generalized_coordinates": r.states[:, :nq],
-        "generalized_velocities": r.states[:, nq:],
-        "pose/femur": r.pose[:, femur], "pose/tibia": r.pose[:, tibia],
-        "ankle/position": r.ankle_m, "ankle/reaction": r.reaction[:, tibia],
-        "hip/reaction": r.reaction[:, femur], "fibres/force": r.fibre[:, :, FIB_FORCE],
-        "fibres/strain_rate": r.fibre[:, :, FIB_STRAIN_RATE],
-        "fibres/alpha": r.fibre[:, :, FIB_ALPHA],
-        "contact/tibiofemoral/force": r.contact[:, 0, [CON_FX, CON_FY]],
-        "contact/tibiofemoral/area": r.contact[:, 0, CON_AREA],
-    }  # fmt: skip
