@@ -15,16 +15,17 @@ def test_a_dead_local_worker_restarts_the_pool(knee):
     """SIGKILL of a worker mid-sweep: the pool restarts, the lost tasks run again."""
     import numpy as np
 
+    from kneesim.exercises.nervous_leg_sweep import SeatedStageSettings
     from kneesim.model.knee import resolve_strengths
     from kneesim.study.executors import ProcessExecutor
-    from kneesim.study.worker import STATUS_OK, ConditionTask
+    from kneesim.study.worker import STATUS_OK, StageTask
 
     executor = ProcessExecutor(knee, 2)
     try:
         strengths = tuple(float(s) for s in resolve_strengths({}))
         for k in range(6):
-            executor.submit(ConditionTask(k, f"c{k}", strengths, float(np.radians(90)),
-                                          ("elastic",), False))  # fmt: skip
+            settings = SeatedStageSettings(float(np.radians(90)), ("elastic",), False)
+            executor.submit(StageTask("nervous_leg", k, f"c{k}", strengths, settings))
         records = executor.wait(0.5)
         victim = next(iter(executor._pool._processes))
         os.kill(victim, signal.SIGKILL)

@@ -131,7 +131,7 @@ def test_a_sweep_report_lists_resonance_and_failed_cases(tmp_path):
               "solver": {}}  # fmt: skip
     path = tmp_path / "sweep.h5"
     create_sweep_file(path, layout, header, [{"label": "intact", "hash": "c0",
-                                              "deficiencies": {}}], [])  # fmt: skip
+                                              "deficiencies": {}}])  # fmt: skip
     failed = CaseRecord(hash="h0", status="failed", message="step size underflow at t=0.1 s",
                         frequency_hz=30.0, amplitude_m=1e-3, viscoelastic=False, index=0)
     write_cases(path, layout, [failed])

@@ -17,6 +17,7 @@ from typer.testing import CliRunner
 from kneesim.cli import app
 from kneesim.cli import study as cli_study
 from kneesim.errors import SolverFailure
+from kneesim.exercises import nervous_leg_sweep
 from kneesim.output.sweep_results import read_sweep
 from kneesim.study import worker
 from kneesim.study.schema import load_sweep_scenario
@@ -143,14 +144,14 @@ def test_failed_cases_are_recorded_and_the_others_run(tmp_path):
 
 
 def test_no_equilibrium_fails_that_condition_only(tmp_path, monkeypatch):
-    real = worker.solve_seated_equilibrium
+    real = nervous_leg_sweep.solve_seated_equilibrium
 
     def flaky(knee, strengths, flexion_rad):
         if strengths[0] < 1.0:  # the ACL-deficient condition
             raise SolverFailure("seated equilibrium not found (test)")
         return real(knee, strengths, flexion_rad)
 
-    monkeypatch.setattr(worker, "solve_seated_equilibrium", flaky)
+    monkeypatch.setattr(nervous_leg_sweep, "solve_seated_equilibrium", flaky)
     summary = run_file(tiny_sweep(tmp_path), workers=1)
     assert summary.n_failed == 2
     data = read_sweep(summary.output)
@@ -200,7 +201,7 @@ def test_rich_progress_reporter_runs(serial):
     _, summary = serial
     reporter = cli_study.SweepConsoleReporter(interactive=True)
     reporter.started(total=3, reused=1, executor="test")
-    failed = worker.CaseRecord("h", "failed", "boom", 5.0, 0.025, False)
+    failed = worker.ExerciseRecord("h", "failed", "boom")
     reporter.case_finished(failed, "intact, elastic, 5 Hz", done=2, failed=1)
     reporter.tick(done=3, failed=1)
     reporter.close()

@@ -314,6 +314,18 @@ class NervousLeg(Exercise):
     def describe(self, scenario: ScenarioBase) -> str:
         return f", {len(scenario.excitation.frequencies_hz)} frequencies"
 
+    def frequency_case(self, knee: KneeModel, strengths: np.ndarray, viscoelastic: bool,
+                       equilibrium: SeatedEquilibrium, settings: NervousLegSettings,
+                       options: SolverOptions) -> NervousLegResult:  # fmt: skip
+        """One frequency from the seated equilibrium (a case of the sweep plug-in)."""
+        model = nervous_leg_model(knee, strengths, viscoelastic, equilibrium, settings)
+        return run_nervous_leg(model, equilibrium, settings, options)
+
+    def modes(self, knee: KneeModel, strengths: np.ndarray, viscoelastic: bool,
+              equilibrium: SeatedEquilibrium, linearisation: str) -> ModalAnalysis:
+        """Linearised modes at the seated equilibrium (:func:`nervous_leg_modes`)."""
+        return nervous_leg_modes(knee, strengths, viscoelastic, equilibrium, linearisation)
+
     def write(self, group: h5py.Group, result: NervousLegResult, scenario) -> None:
         write_nervous_leg_case(group, result, scenario is None or
                                scenario.output.save_histories)  # fmt: skip

@@ -49,7 +49,7 @@ from kneesim.output.sweep_results import (
 )
 from kneesim.output.sweep_tables import PreviousSweep, SweepCases
 
-if TYPE_CHECKING:  # the exercise module declares this plug-in, so it is imported late here
+if TYPE_CHECKING:  # the exercise module declares this plug-in and hands itself to it
     from kneesim.exercises.nervous_leg import NervousLegResult
 
 STATUS_OK, STATUS_FAILED = "ok", "failed"
@@ -80,9 +80,8 @@ class SeatedModesStage(ConditionStage):
         return SeatedStageSettings(float(np.radians(scenario.knee.flexion_deg)), models,
                                    sweep.sweep.analysis.modes)  # fmt: skip
 
-    def run(self, knee, strengths: np.ndarray, settings: SeatedStageSettings) -> CaseOutcome:
-        from kneesim.exercises.nervous_leg import nervous_leg_modes
-
+    def run(self, exercise, knee, strengths: np.ndarray,
+            settings: SeatedStageSettings) -> CaseOutcome:  # fmt: skip
         try:
             eq = solve_seated_equilibrium(knee, strengths, settings.flexion_rad)
         except Exception as exc:  # noqa: BLE001 - isolation: recorded, the sweep goes on
@@ -94,7 +93,7 @@ class SeatedModesStage(ConditionStage):
                 for model in settings.models:
                     visco = model == "viscoelastic"
                     for lin in LINEARISATIONS if visco else ("flat",):
-                        analysis = nervous_leg_modes(knee, strengths, visco, eq, lin)
+                        analysis = exercise.modes(knee, strengths, visco, eq, lin)
                         result.modes[f"{model}/{analysis.linearisation}"] = analysis
             except Exception as exc:  # noqa: BLE001 - modes are analysis; the cases still run
                 message = f"modes not computed: {type(exc).__name__}: {exc}"
@@ -130,10 +129,8 @@ class FrequencyResponseSweep(SweepPlugin):
 
     def solve_case(self, exercise, knee, strengths, viscoelastic, settings, options,
                    stage: SeatedStageResult, histories: bool) -> CaseOutcome:  # fmt: skip
-        from kneesim.exercises.nervous_leg import nervous_leg_model, run_nervous_leg
-
-        model = nervous_leg_model(knee, strengths, viscoelastic, stage.equilibrium, settings)
-        result = run_nervous_leg(model, stage.equilibrium, settings, options)
+        result = exercise.frequency_case(knee, strengths, viscoelastic, stage.equilibrium,
+                                         settings, options)  # fmt: skip
         summary = case_summary(result, viscoelastic, histories)
         return CaseOutcome(summary.status, summary.message, summary)
 

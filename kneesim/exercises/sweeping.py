@@ -89,8 +89,10 @@ class ConditionStage(ABC):
         scenario; ``sweep``: its sweep scenario); picklable."""
 
     @abstractmethod
-    def run(self, knee: KneeModel, strengths: np.ndarray, settings: Any) -> CaseOutcome:
-        """Run the stage in a worker; a failure is an outcome with status ``failed``."""
+    def run(self, exercise, knee: KneeModel, strengths: np.ndarray,
+            settings: Any) -> CaseOutcome:  # fmt: skip
+        """Run the stage of ``exercise`` in a worker; a failure is an outcome with status
+        ``failed``."""
 
     @abstractmethod
     def write(self, file: SweepFile, condition_index: int, record) -> None:

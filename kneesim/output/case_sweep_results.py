@@ -1,6 +1,6 @@
 """HDF5 layout of a case-by-case sweep (conditions x ligament models), for any exercise.
 
-An exercise that is swept case by case (``sweep_engine = "cases"``) hands the engine a
+An exercise that is swept case by case (``sweep = CaseByCaseSweep(layout)``) hands the engine a
 :class:`CaseSweepLayout`: its group and format names, how one case is stored (its
 single-run writer), its extra run-table columns, and its common grid (the coordinate the
 cases are compared on and the series read onto it). The file::
@@ -45,7 +45,6 @@ from kneesim.output.hdf5 import (
     open_for_reading,
     string_array,
     write_dims,
-    write_flag,
     write_scale,
 )
 from kneesim.output.results import write_header
@@ -60,11 +59,13 @@ from kneesim.output.sweep_parameters import (
 from kneesim.output.sweep_tables import (
     RECORD_COLUMNS_FIRST,
     RECORD_COLUMNS_LAST,
+    REUSED_COLUMN,
     PreviousSweep,
     RunColumn,
     RunTable,
     SweepCases,
     create_columns,
+    write_columns,
     write_row,
 )
 
@@ -174,12 +175,8 @@ class CaseSweepFile:
                        "strength fraction")  # fmt: skip
             runs = g.create_group("runs")
             write_scale(runs, "case", string_array(cases.case_ids), "1", "case id")
-            for column in CASE_COLUMNS:
-                write_dims(runs, column.name, column.get(cases), column.units, ("case",),
-                           column.description)  # fmt: skip
-            create_columns(runs, layout.all_columns(), len(cases.case_ids))
-            write_flag(runs, "reused", np.zeros(len(cases.case_ids), dtype=bool),
-                       "taken from --resume", ("case",))  # fmt: skip
+            write_columns(runs, CASE_COLUMNS, cases)
+            create_columns(runs, (*layout.all_columns(), REUSED_COLUMN), len(cases.case_ids))
             write_parameter_columns(runs, cases.parameters, cases.point, "case")
             g.create_group("cases")
             if reused:

@@ -22,7 +22,7 @@ steps)::
 
 There is no model dimension: both exercises use the elastic law (thesis Eqs. 35-37,
 ``alpha = 1``; the strain-rate factor has no meaning at equilibrium), so a sweep runs the
-elastic model only (``sweep_models`` of the exercises). Rows of a condition whose case
+elastic model only (``models`` of the exercises' sweep plug-ins). Rows of a condition whose case
 failed are NaN. ``xarray.open_dataset(path, group="laxity_sweep", engine="h5netcdf")`` reads
 the arrays with named dimensions and coordinates. Run-table columns: ``evaluations`` [1]
 (equilibrium residual evaluations of the case) and, for laxity, ``final_translation`` [m].

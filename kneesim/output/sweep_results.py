@@ -86,11 +86,13 @@ from kneesim.output.sweep_parameters import (
     write_parameter_scales,
 )
 from kneesim.output.sweep_tables import (
+    REUSED_COLUMN,
     PreviousSweep,
     RunColumn,
     RunTable,
     attribute,
     create_columns,
+    write_columns,
     write_row,
 )
 
@@ -328,22 +330,32 @@ def _write_run_table(f: h5py.File, layout: SweepLayout) -> None:
     runs = f.create_group("runs")
     case = write_scale(runs, "case", string_array(layout.case_ids), "1", "case id")
     write_scale(runs, "fibre", string_array(FIBRE_NAMES), "1", "ligament fibre")
-    n = len(layout.case_ids)
-    idx = layout.case_grid_index
-    write_dims(runs, "case_hash", string_array(layout.case_hashes), "1", (case,),
-         "hash of the resolved inputs and kneesim version (--resume key)")  # fmt: skip
-    write_dims(runs, "condition", string_array(layout.conditions[i] for i in idx[:, 0]), "1",
-               (case,))  # fmt: skip
-    write_dims(runs, "model", string_array(layout.models[i] for i in idx[:, 1]), "1", (case,))
-    write_dims(runs, "frequency", np.asarray(layout.frequencies_hz)[idx[:, 2]], "Hz", (case,))
-    amplitudes = np.asarray(layout.amplitudes_m)[idx[:, 2]]
-    if layout.point_amplitudes_m is not None and layout.case_point is not None:
-        amplitudes = layout.point_amplitudes_m[layout.case_point, idx[:, 2]]
-    write_dims(runs, "amplitude", amplitudes, "m", (case,))
+    write_columns(runs, GRID_COLUMNS, layout)
     if layout.parameters:
         write_parameter_columns(runs, layout.parameters, layout.case_point, case)
-    create_columns(runs, RUN_COLUMNS, n)
-    write_flag(runs, "reused", np.zeros(n, dtype=bool), "taken from --resume", (case,))
+    create_columns(runs, (*RUN_COLUMNS, REUSED_COLUMN), len(layout.case_ids))
+
+
+def _case_amplitudes(layout: SweepLayout) -> np.ndarray:
+    """The ankle amplitude of every case [m] (per parameter point if they differ)."""
+    idx = layout.case_grid_index
+    if layout.point_amplitudes_m is not None and layout.case_point is not None:
+        return layout.point_amplitudes_m[layout.case_point, idx[:, 2]]
+    return np.asarray(layout.amplitudes_m)[idx[:, 2]]
+
+
+#: Run-table columns known when the file is created, read from the ``SweepLayout``.
+GRID_COLUMNS = (
+    RunColumn("case_hash", "1", "", "hash of the resolved inputs and kneesim version "
+              "(--resume key)", lambda lay: string_array(lay.case_hashes)),
+    RunColumn("condition", "1", "", "ligament condition",
+              lambda lay: string_array(lay.conditions[i] for i in lay.case_grid_index[:, 0])),
+    RunColumn("model", "1", "", "ligament model",
+              lambda lay: string_array(lay.models[i] for i in lay.case_grid_index[:, 1])),
+    RunColumn("frequency", "Hz", np.nan, "excitation frequency",
+              lambda lay: np.asarray(lay.frequencies_hz)[lay.case_grid_index[:, 2]]),
+    RunColumn("amplitude", "m", np.nan, "ankle amplitude", _case_amplitudes),
+)  # fmt: skip
 
 
 def _update_counts(f: h5py.File) -> None:

@@ -82,6 +82,19 @@ def create_columns(runs: h5py.Group, columns: Iterable[RunColumn], n: int) -> No
                        column.description)  # fmt: skip
 
 
+def write_columns(runs: h5py.Group, columns: Iterable[RunColumn], source) -> None:
+    """Columns whose values are known when the file is created (a case's id, hash and grid
+    coordinates), every one read from ``source`` whole."""
+    for column in columns:
+        write_dims(runs, column.name, column.get(source), column.units, ("case", *column.dims),
+                   column.description)  # fmt: skip
+
+
+#: The last column of every run table: 1 for a case copied by ``--resume`` (by case hash).
+REUSED_COLUMN = RunColumn("reused", "1", False, "taken from --resume", attribute("reused"),
+                          flag=True)
+
+
 def write_row(runs: h5py.Group, row: int, columns: Iterable[RunColumn], record) -> None:
     """Fill row ``row`` of ``columns`` from ``record``."""
     for column in columns:
@@ -93,8 +106,8 @@ def columns_table(columns: Iterable[RunColumn]) -> str:
     """A Markdown table of run-table columns: name, dimensions, units, description."""
     rows = ["| column | dimensions | units | description |", "|---|---|---|---|"]
     for c in columns:
-        rows.append(f"| `{c.name}` | ({', '.join(('case', *c.dims))}) | {c.units} | "
-                    f"{c.description} |")  # fmt: skip
+        text = c.description.replace("|", "\\|")  # a literal bar inside a Markdown cell
+        rows.append(f"| `{c.name}` | ({', '.join(('case', *c.dims))}) | {c.units} | {text} |")
     return "\n".join(rows)
 
 

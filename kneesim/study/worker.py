@@ -260,9 +260,10 @@ def run_exercise_case(knee: KneeModel, task: ExerciseTask) -> ExerciseRecord:
 def run_stage(knee: KneeModel, task: StageTask) -> StageRecord:
     """The stage of one condition; a failure is recorded, never raised."""
     start = time.perf_counter()
-    stage = get_exercise(task.exercise).sweep.stage
+    exercise = get_exercise(task.exercise)
     try:
-        outcome = stage.run(knee, np.asarray(task.strengths), task.settings)
+        outcome = exercise.sweep.stage.run(exercise, knee, np.asarray(task.strengths),
+                                           task.settings)  # fmt: skip
         record = StageRecord(task.hash, outcome.status, outcome.message, outcome.result)
     except Exception as exc:  # noqa: BLE001 - isolation: recorded, the sweep goes on
         record = StageRecord(task.hash, STATUS_FAILED, f"{type(exc).__name__}: {exc}")
