@@ -201,8 +201,7 @@ EXTENSION_SWEEP_LAYOUT = CaseSweepLayout(
     title="knee-extension", format=EXTENSION_SWEEP_FORMAT, group=GROUP,
     write_case=lambda group, result: write_knee_extension(group, result, None),
     run_columns=(
-        RunColumn("reached_full_extension", "1", False, "whether the knee reached full "
-                  "extension before the run stopped (0/1)",
+        RunColumn("reached_full_extension", "1", False, "",
                   lambda r: r.reached_full_extension),
         RunColumn("t_end", "s", np.nan, "time the run stopped", lambda r: r.time_s[-1]),
     ),

@@ -344,17 +344,18 @@ def _case_amplitudes(layout: SweepLayout) -> np.ndarray:
     return np.asarray(layout.amplitudes_m)[idx[:, 2]]
 
 
-#: Run-table columns known when the file is created, read from the ``SweepLayout``.
+#: Run-table columns known when the file is created, read from the ``SweepLayout`` (the
+#: case's grid coordinates carry no description in the file: their names say it).
 GRID_COLUMNS = (
     RunColumn("case_hash", "1", "", "hash of the resolved inputs and kneesim version "
               "(--resume key)", lambda lay: string_array(lay.case_hashes)),
-    RunColumn("condition", "1", "", "ligament condition",
+    RunColumn("condition", "1", "", "",
               lambda lay: string_array(lay.conditions[i] for i in lay.case_grid_index[:, 0])),
-    RunColumn("model", "1", "", "ligament model",
+    RunColumn("model", "1", "", "",
               lambda lay: string_array(lay.models[i] for i in lay.case_grid_index[:, 1])),
-    RunColumn("frequency", "Hz", np.nan, "excitation frequency",
+    RunColumn("frequency", "Hz", np.nan, "",
               lambda lay: np.asarray(lay.frequencies_hz)[lay.case_grid_index[:, 2]]),
-    RunColumn("amplitude", "m", np.nan, "ankle amplitude", _case_amplitudes),
+    RunColumn("amplitude", "m", np.nan, "", _case_amplitudes),
 )  # fmt: skip
 
 

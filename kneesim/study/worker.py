@@ -52,7 +52,6 @@ class SweepTask(Protocol):
 
     def run(self, knee: KneeModel) -> Any: ...
     def failed(self, message: str) -> Any: ...
-    def expected_steps(self) -> float: ...
 
 
 class SweepRun(Protocol):
@@ -79,10 +78,6 @@ class StageTask:
 
     def failed(self, message: str) -> StageRecord:
         return StageRecord(self.hash, STATUS_FAILED, message, condition_index=self.condition_index)
-
-    def expected_steps(self) -> float:
-        """A stage has no time integration: the floor of the default limit."""
-        return 0.0
 
 
 @dataclass
@@ -236,8 +231,11 @@ def run_task_limited_in_worker(task: SweepTask, limit_s: float | None):
 
 def task_time_limit_s(task: SweepTask) -> float:
     """Wall-clock limit of a task [s] (``inf``: none); see
-    :func:`kneesim.config.limits.time_limit_s`."""
-    return time_limit_s(task.expected_steps())
+    :func:`kneesim.config.limits.time_limit_s`. A task that can estimate its work has
+    ``expected_steps()`` (least integrator steps: a sweep case); one without (a condition
+    stage: equilibrium and modes, no time integration) counts 0, the floor of the limit."""
+    expected = getattr(task, "expected_steps", None)
+    return time_limit_s(expected() if expected is not None else 0.0)
 
 
 def run_exercise_case(knee: KneeModel, task: ExerciseTask) -> ExerciseRecord:
