@@ -174,8 +174,8 @@ def case_summary(r: NervousLegResult, viscoelastic: bool, histories: bool) -> Ca
 
 
 def case_histories(r: NervousLegResult) -> dict[str, np.ndarray]:
-    """The time histories stored with ``--save-histories`` (see
-    :data:`kneesim.output.sweep_results.HISTORY_UNITS`)."""
+    """The time histories stored with ``--save-histories`` (keys as
+    :data:`kneesim.output.sweep_results.HISTORY_KEYS`, written by its ``HISTORY_LAYOUT``)."""
     nq = r.model.layout.nq
     femur, tibia = BODY_ORDER.index("femur"), BODY_ORDER.index("tibia")
     return {

@@ -390,9 +390,6 @@ def write_cases(path: Path, layout: SweepLayout, records: list[CaseRecord],
         for r in records:
             _write_case(f, layout, r, reused, history_path(path, r.hash))
         _update_counts(f)
-#: Units and description of every stored history dataset, by its path in the history file.
-HISTORY_UNITS = {"time": ("s", "time"),
-                 **{f.path: (f.units, f.description) for f in HISTORY_LAYOUT}}
 
 
 def _write_history(target: Path, histories: dict[str, np.ndarray]) -> None:

@@ -36,7 +36,6 @@ from kneesim.model.integrate import SolverOptions
 from kneesim.model.knee import KneeModel, resolve_strengths
 from kneesim.output.sweep_parameters import (
     SweptParameter,
-    point_index,
     point_label,
     point_values,
 )
@@ -416,8 +415,3 @@ def build_grid(scenario: SweepScenario, source: Path | str) -> SweepGrid:
         models=models, axis=tuple(axes), cases=tuple(cases), options=options,
         parameters=parameters, knees=knees, labels=tuple(c.label for c in specs),
     )  # fmt: skip
-
-
-def grid_point_index(grid: SweepGrid, point: int) -> tuple[int, ...]:
-    """Index of a parameter point into the leading axes of the grid arrays."""
-    return point_index(grid.parameters, point)
