@@ -32,6 +32,7 @@ from kneesim.output.sweep_tables import (
     RunColumn,
     RunTable,
     SweepCases,
+    SweepFindings,
     attribute,
     columns_table,
     create_columns,
@@ -113,7 +114,7 @@ class GainFile:
             f.attrs["status"] = status
             rows = tuple((str(v), s) for v, s in zip(f["runs/value"][:],
                                                      f["runs/status"].asstr()[:], strict=True))
-        return SummaryTable("gains", ("value", "status"), rows)
+        return SweepFindings(SummaryTable("gains", ("value", "status"), rows))
 
 
 class GainSweep(SweepPlugin):
@@ -172,6 +173,7 @@ def test_a_plugin_runs_its_stage_then_its_cases(gain_sweep):
     assert summary.n_failed == 3 and summary.n_cases == 9
     assert {f["message"] for f in summary.failures} == {"no stage without an ACL (test)"}
     assert summary.failures[0]["label"] == "ACL torn, elastic, gain 1"
+    assert summary.peaks == []  # this file's analysis reports none
 
 
 def test_resume_reuses_finished_cases_by_hash(gain_sweep):

@@ -47,7 +47,7 @@ from kneesim.output.sweep_results import (
     write_cases,
     write_condition,
 )
-from kneesim.output.sweep_tables import PreviousSweep, SweepCases
+from kneesim.output.sweep_tables import PreviousSweep, SweepCases, SweepFindings
 
 if TYPE_CHECKING:  # the exercise module declares this plug-in and hands itself to it
     from kneesim.exercises.nervous_leg import NervousLegResult
@@ -235,13 +235,14 @@ class FrequencyResponseFile:
         summary.wall_time_s, summary.worker = record.wall_time_s, record.worker
         return summary
 
-    def finish(self, status: str, wall_time_s: float) -> SummaryTable:
+    def finish(self, status: str, wall_time_s: float) -> SweepFindings:
         """Resonance peaks of what finished and the modes; the final status; the table."""
         peaks = self._peaks()
         primary = self.analysis.linearisation
         write_analysis(self.path, self.layout, peaks, self.modes, primary, RESONANCE_METHOD)
         finish_sweep_file(self.path, status, wall_time_s)
-        return resonance_table(self.layout, peaks, self.modes, primary)
+        return SweepFindings(resonance_table(self.layout, peaks, self.modes, primary),
+                             tuple(peaks))  # fmt: skip
 
     def _peaks(self) -> list[dict]:
         import h5py

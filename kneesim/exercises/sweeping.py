@@ -37,11 +37,10 @@ from kneesim.model.knee import KneeModel
 from kneesim.output.case_sweep_results import (
     CaseSweepFile,
     CaseSweepLayout,
-    SummaryTable,
     case_run_table,
     is_case_sweep,
 )
-from kneesim.output.sweep_tables import PreviousSweep, SweepCases
+from kneesim.output.sweep_tables import PreviousSweep, SweepCases, SweepFindings
 
 
 @dataclass(frozen=True)
@@ -68,14 +67,14 @@ class SweepFile(Protocol):
     """The sweep file of one grid at one path, as the engine writes it: created with the
     cases reused from an earlier file (``(case index, row in previous)``), then finished
     cases (``ExerciseRecord``\\ s) as they arrive, then the end (analysis, final status),
-    which gives the summary table."""
+    which gives the summary table and any resonance peaks found."""
 
     def create(self, header: dict, previous: PreviousSweep | None,
                reused: list[tuple[int, int]]) -> None: ...  # fmt: skip
 
     def write_cases(self, records: list) -> None: ...
 
-    def finish(self, status: str, wall_time_s: float) -> SummaryTable: ...
+    def finish(self, status: str, wall_time_s: float) -> SweepFindings: ...
 
 
 class ConditionStage(ABC):

@@ -64,6 +64,7 @@ from kneesim.output.sweep_tables import (
     RunColumn,
     RunTable,
     SweepCases,
+    SweepFindings,
     create_columns,
     write_columns,
     write_row,
@@ -197,10 +198,10 @@ class CaseSweepFile:
                 if record.result is not None:
                     write_row(g["runs"], record.index, layout.run_columns, record.result)
 
-    def finish(self, status: str, wall_time_s: float) -> SummaryTable:
+    def finish(self, status: str, wall_time_s: float) -> SweepFindings:
         """The grid arrays from the finished cases, the final status; the summary table."""
         finish_case_sweep_file(self.path, self.layout, status, wall_time_s)
-        return summary_table(self.path, self.layout)
+        return SweepFindings(summary_table(self.path, self.layout))
 
 
 #: The identity columns of a case-by-case run table, written when the file is created.

@@ -20,13 +20,16 @@ import io
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import h5py
 import numpy as np
 
 from kneesim.errors import KneesimUserError
 from kneesim.output.hdf5 import string_array, write_dims, write_flag
+
+if TYPE_CHECKING:  # the case-by-case layout module builds on this one
+    from kneesim.output.case_sweep_results import SummaryTable
 
 
 @dataclass(frozen=True)
@@ -109,6 +112,16 @@ def columns_table(columns: Iterable[RunColumn]) -> str:
         text = c.description.replace("|", "\\|")  # a literal bar inside a Markdown cell
         rows.append(f"| `{c.name}` | ({', '.join(('case', *c.dims))}) | {c.units} | {text} |")
     return "\n".join(rows)
+
+
+@dataclass(frozen=True)
+class SweepFindings:
+    """What a finished sweep file reports: its summary table, and the resonance peaks its
+    analysis found (records with ``condition``, ``model``, ``frequency_hz``, ``height``,
+    ``at_edge``, ...; none for an exercise without a frequency axis)."""
+
+    table: SummaryTable
+    peaks: tuple[dict, ...] = ()
 
 
 @dataclass(frozen=True)

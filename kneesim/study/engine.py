@@ -186,7 +186,8 @@ def run_engine(scenario: SweepScenario, source: Path | str, output: Path | None,
         summary.n_failed = run.failed + (len(grid.cases) - len(run.done))
         summary.wall_time_s = time.perf_counter() - start
         if created:
-            summary.table = file.finish(status, summary.wall_time_s)
+            findings = file.finish(status, summary.wall_time_s)
+            summary.table, summary.peaks = findings.table, list(findings.peaks)
     return summary
 
 

@@ -64,6 +64,9 @@ class SweepSummary:
     #: The exercise's summary table (the nervous leg: resonances and modes; a case-by-case
     #: exercise: one row per case); None if the file was never written.
     table: SummaryTable | None = None
+    #: Resonance peaks the analysis found (condition, model, frequency_hz, height, at_edge,
+    #: ...); empty for an exercise without a frequency axis.
+    peaks: list[dict] = field(default_factory=list)
 
     @property
     def failed(self) -> bool:
