@@ -172,14 +172,14 @@ def main() -> None:
     for visco, label in ((True, "viscoelastic"), (False, "elastic")):
         m = nervous_leg_model(knee, strengths, visco, eq, st)
         for method in ("rosenbrock23", "dopri5", "ros34pw2"):
-            rtol, atol = DEFAULT_TOLERANCES[method]
+            rtol, atol = DEFAULT_TOLERANCES[method][label]
             options = SolverOptions(rtol=rtol, atol=atol, method=method)
             run_nervous_leg(m, eq, st, options)
             figures[f"sim_1s_40Hz_{label}_{method}_s"] = timed(
                 lambda m=m, o=options: run_nervous_leg(m, eq, st, o), repeats=3)
     extension_figures(knee, strengths, figures)
     for method in ("rosenbrock23", "dopri5", "ros34pw2"):
-        rtol, atol = DEFAULT_TOLERANCES[method]
+        rtol, atol = DEFAULT_TOLERANCES[method]["viscoelastic"]
         seg = integrate(model.data, scratch, 0.0, y, np.array([1.0]),
                         SolverOptions(rtol=rtol, atol=atol, method=method))  # fmt: skip
         figures[f"steps_1s_40Hz_viscoelastic_{method}"] = seg.n_accepted

@@ -105,8 +105,9 @@ def side_by_side() -> list[dict]:
     rows = []
     candidates = [("kneesim", m, run_kneesim, KNEESIM_REPEATS, RTOL, ATOL) for m in INTEGRATORS]
     candidates += [("scipy", m, run_scipy, SCIPY_REPEATS, RTOL, ATOL) for m in SCIPY_METHODS]
-    candidates += [("kneesim", m, run_kneesim, KNEESIM_REPEATS, *DEFAULT_TOLERANCES[m])
-                   for m in INTEGRATORS if DEFAULT_TOLERANCES[m] != (RTOL, ATOL)]  # fmt: skip
+    defaults = {m: DEFAULT_TOLERANCES[m]["viscoelastic"] for m in INTEGRATORS}
+    candidates += [("kneesim", m, run_kneesim, KNEESIM_REPEATS, *defaults[m])
+                   for m in INTEGRATORS if defaults[m] != (RTOL, ATOL)]  # fmt: skip
     for library, method, runner, repeats, rtol, atol in candidates:
         runner(model, y0, t_last[:1] * 0.01, method, rtol, atol)  # warm-up (compilation)
         wall, (states, n_rhs, message) = timed(

@@ -23,7 +23,6 @@ from kneesim.model.record import record_details
 from kneesim.solvers import dopri5 as dp
 
 FREQUENCY_HZ = 40.0
-TOLERANCES = DEFAULT_TOLERANCES  # each method at the defaults a scenario gets
 
 
 @pytest.fixture(scope="module")
@@ -37,7 +36,7 @@ def case(knee):
 
 
 def options(method):
-    rtol, atol = TOLERANCES[method]
+    rtol, atol = DEFAULT_TOLERANCES[method]["elastic"]  # the case is elastic
     return SolverOptions(rtol=rtol, atol=atol, method=method)
 
 
@@ -92,7 +91,7 @@ def test_continuing_with_the_last_step_matches_one_segment(case, method):
     second = integrate(model.data, model.scratch(), first.t_reached, first.y_reached,
                        t_eval[50:], options(method), first_step=first.h_next)  # fmt: skip
     assert whole.ok and first.ok and second.ok
-    rtol, _ = TOLERANCES[method]
+    rtol, _ = DEFAULT_TOLERANCES[method]["elastic"]
     scale = np.abs(whole.samples).max(axis=0)  # per coordinate: rad, rad/s
     assert np.all(np.abs(second.samples - whole.samples[50:]) <= 100 * rtol * scale)
 

@@ -132,18 +132,33 @@ class SteadyState(_Strict):
     samples_per_period: int = Field(100, ge=16, le=10000, description="output samples per period")
 
 
-#: Default tolerances per integrator. DOPRI5 (explicit, 5th order) for both ligament models
-#: of the default knee: relative amplitudes within 1e-6 of an rtol = 1e-10 DOP853
-#: reference, and as fast as the Rosenbrock method (its fibres are not pre-tensioned, so the
-#: strain-rate factor does not make them stiff dampers). The L-stable Rosenbrock 2(3) for
-#: stiff knees (the granados2015_table5 set, whose taut ACLpos is a ~3e5 N s/m damper in
-#: viscoelastic runs): second order, so it needs rtol = 1e-4 for the 1e-3 accuracy
-#: requirement (3.6e-4 at 37 Hz, ACL 10 %; 1.5e-3 at rtol = 1e-3). tests/test_accuracy.py
-#: checks both; docs/speed.md has the measurements. The Rosenbrock-W method ROS34PW2
-#: (third order, L-stable, the Jacobian kept over steps) at rtol = 1e-4: 3.9e-5 from the
-#: reference on the default knee at 40 Hz (3.2e-4 at rtol = 1e-3); tests/test_accuracy.py.
-DEFAULT_TOLERANCES = {"dopri5": (1e-6, 1e-9), "rosenbrock23": (1e-4, 1e-7),
-                      "ros34pw2": (1e-4, 1e-7)}
+#: Default (rtol, atol) per integrator and ligament model [-, rad and rad/s].
+#:
+#: * DOPRI5 (explicit, 5th order) for both models of the default knee (its fibres are not
+#:   pre-tensioned, so the strain-rate factor does not make them stiff dampers). Viscoelastic
+#:   runs are damped and settle to a steady state; at rtol = 1e-4 their relative amplitudes
+#:   lie within 9e-5 of an rtol = 1e-6 run over the whole 192-case thesis grid (ACL 10 %,
+#:   40 Hz the largest) and within 9.1e-5 of an rtol = 1e-11 run (ACL 5 % and 10 %, 30 and
+#:   40 Hz), with 53 % fewer right-hand-side evaluations (362,394 against 763,000 on the
+#:   grid). Elastic runs are undamped: the free oscillation the ramp starts beats with the
+#:   forced response and the amplitude of the measured window is sensitive to it (2.4e-4
+#:   from the rtol = 1e-11 run at rtol = 1e-6, 5.5e-4 at 1e-4 for ACL 5 % at 30 Hz), so they
+#:   keep rtol = 1e-6.
+#: * The L-stable Rosenbrock 2(3) for stiff knees (the granados2015_table5 set, whose taut
+#:   ACLpos is a ~3e5 N s/m damper in viscoelastic runs): second order, so it needs
+#:   rtol = 1e-4 for the 1e-3 accuracy requirement (3.6e-4 at 37 Hz, ACL 10 %; 1.5e-3 at
+#:   rtol = 1e-3).
+#: * The Rosenbrock-W method ROS34PW2 (third order, L-stable, the Jacobian kept over steps)
+#:   at rtol = 1e-4: 3.9e-5 from the reference on the default knee at 40 Hz (3.2e-4 at
+#:   rtol = 1e-3).
+#:
+#: tests/test_accuracy.py checks every entry against an rtol = 1e-10 DOP853 reference;
+#: docs/speed.md has the measurements.
+DEFAULT_TOLERANCES = {
+    "dopri5": {"elastic": (1e-6, 1e-9), "viscoelastic": (1e-4, 1e-9)},
+    "rosenbrock23": {"elastic": (1e-4, 1e-7), "viscoelastic": (1e-4, 1e-7)},
+    "ros34pw2": {"elastic": (1e-4, 1e-7), "viscoelastic": (1e-4, 1e-7)},
+}
 
 
 class Solver(_Strict):
@@ -153,7 +168,8 @@ class Solver(_Strict):
         "granados2015_table5 set's viscoelastic runs",
     )
     rtol: float | None = Field(None, gt=0, lt=1e-1, description="relative tolerance [-]; "
-                               "default per method (dopri5 1e-6, rosenbrock23 and ros34pw2 "
+                               "default per method and ligament model (dopri5 1e-6 "
+                               "elastic, 1e-4 viscoelastic; rosenbrock23 and ros34pw2 "
                                "1e-4)")
     atol: float | None = Field(None, gt=0, lt=1e-2, description="absolute tolerance "
                                "[rad, rad/s]; default per method (1e-9, 1e-7)")
@@ -163,11 +179,11 @@ class Solver(_Strict):
 
     def resolved(self, ligament_model: str) -> tuple[str, float, float]:
         """Integrator name, rtol and atol actually used for a ligament model (``auto`` is
-        dopri5 for both models; the argument keeps sweeps' per-model options explicit)."""
+        dopri5 for both models; the default tolerances depend on the model)."""
         method = self.method
         if method == "auto":
             method = "dopri5"
-        rtol, atol = DEFAULT_TOLERANCES[method]
+        rtol, atol = DEFAULT_TOLERANCES[method][ligament_model]
         return method, self.rtol or rtol, self.atol or atol
 
 
