@@ -31,9 +31,10 @@ from kneesim.exercises.knee_extension import (
 )
 from kneesim.exercises.nervous_leg import NervousLegSettings, nervous_leg_model, run_nervous_leg
 from kneesim.exercises.seated import solve_seated_equilibrium
+from kneesim.forces.contact import overlap_regions_into
 from kneesim.model.assemble import initial_state
 from kneesim.model.integrate import SolverOptions, integrate
-from kneesim.model.kernel import curve_overlap, rhs_into
+from kneesim.model.kernel import rhs_into
 from kneesim.model.knee import build_knee_model, resolve_strengths
 from kneesim.parameters import load_parameter_set
 
@@ -91,9 +92,9 @@ def _rhs_loop(data, scratch, y, out, n):
 def _contact_loop(data, pose_a, pose_b, scratch, n):
     total = 0
     for _ in range(n):
-        total += curve_overlap(data.contact_curves_a[0], pose_a, data.contact_curves_b[0], pose_b,
-                               scratch.regions, scratch.intersections,
-                               scratch.candidates)  # fmt: skip
+        total += overlap_regions_into(data.contact_curves_a[0], pose_a, data.contact_curves_b[0],
+                                      pose_b, scratch.regions, scratch.intersections,
+                                      scratch.candidates)  # fmt: skip
     return total
 
 

@@ -25,7 +25,6 @@ from scipy.spatial import cKDTree
 from shapely.geometry import LineString, Point, Polygon
 
 from kneesim.forces.contact import (
-    ARRAYS_CHUNK_RADIUS,
     CHUNK_SEGMENTS,
     DEFAULT_N_COARSE,
     FIELD_AREA,
@@ -33,7 +32,9 @@ from kneesim.forces.contact import (
     MIN_N_COARSE,
     POLYNOMIAL_DEGREE,
     REGION_FIELDS,
+    ChunkPolynomial,
     ContactCurve,
+    CurveArrays,
     OverlapRegion,
     evaluate_chunked,
     overlap,
@@ -331,16 +332,23 @@ def _assert_matches_oracle(name_a, pose_a, name_b, pose_b):
 # ----------------------------------------------------------------------------------------------
 
 
-def test_arrays_follow_the_kernel_argument_order():
-    names = list(inspect.signature(overlap_regions.py_func).parameters)
-    per_curve = len(PREPARED["femur"].arrays)
-    field_names = [f.name for f in fields(ContactCurve)][1:]  # without the name
-    assert field_names[0] == "material_side" and names[0] == "a_side"
-    assert names[1:per_curve] == ["a_" + n for n in field_names[1:]]
-    assert names[per_curve] == "pose_a"
-    assert names[per_curve + 1 : 2 * per_curve + 1] == ["b_" + n[2:] for n in names[:per_curve]]
-    assert names[2 * per_curve + 1 :] == ["pose_b", "out"]
-    assert PREPARED["tibia"].arrays[ARRAYS_CHUNK_RADIUS] is PREPARED["tibia"].chunk_radius
+def test_record_holds_the_prepared_arrays():
+    """The kernel's per-curve record is the prepared curve's arrays (the same objects), its
+    chunk expansions gathered with the chunks per unit ``u`` as its polynomial."""
+    tibia = PREPARED["tibia"]
+    record = tibia.arrays
+    assert isinstance(record, CurveArrays)
+    names = [f.name for f in fields(ContactCurve)][1:]  # without the name
+    assert list(CurveArrays._fields) == [*names[:-3], "polynomial"]
+    for name in names[:-3]:
+        assert getattr(record, name) is getattr(tibia, name)
+    polynomial = record.polynomial
+    assert isinstance(polynomial, ChunkPolynomial)
+    assert polynomial.u0 is tibia.taylor_u0
+    assert polynomial.x is tibia.taylor_x and polynomial.y is tibia.taylor_y
+    assert polynomial.chunks_per_u == (tibia.n_coarse - 1) / CHUNK_SEGMENTS
+    assert list(inspect.signature(overlap_regions.py_func).parameters) == [
+        "curve_a", "pose_a", "curve_b", "pose_b", "out"]  # fmt: skip
 
 
 def test_prepared_arrays_are_read_only_and_sized():
@@ -348,7 +356,7 @@ def test_prepared_arrays_are_read_only_and_sized():
     assert femur.n_coarse == DEFAULT_N_COARSE
     assert femur.segment_radius.shape == (DEFAULT_N_COARSE - 1,)
     assert femur.taylor_x.shape[0] == femur.chunk_radius.shape[0] == femur.taylor_u0.shape[0]
-    for array in femur.arrays[1:]:
+    for array in (*femur.arrays[1:-1], *femur.arrays.polynomial[:-1]):
         assert not array.flags.writeable
 
 
@@ -389,7 +397,7 @@ def test_bounding_circles_enclose_the_true_curve(name):
 def test_kernel_fills_rows_and_returns_their_count():
     pose_a, pose_b = _placed_pair("femur", "tibia", 0.0, 0.0, 5e-5, 0.0, np.zeros(2))
     out = np.full((MAX_REGIONS, REGION_FIELDS), np.nan)
-    n = overlap_regions(*PREPARED["femur"].arrays, pose_a, *PREPARED["tibia"].arrays, pose_b, out)
+    n = overlap_regions(PREPARED["femur"].arrays, pose_a, PREPARED["tibia"].arrays, pose_b, out)
     assert n == 1
     assert np.all(np.isfinite(out[0])) and np.all(np.isnan(out[1:]))
     region = overlap(PREPARED["femur"], pose_a, PREPARED["tibia"], pose_b)[0]
@@ -405,19 +413,19 @@ def test_reused_work_arrays_give_the_allocating_kernel_results():
         fresh, reused = (np.zeros((MAX_REGIONS, REGION_FIELDS)) for _ in range(2))
         buffer[:] = np.nan
         candidates[:] = -1
-        n = overlap_regions(*PREPARED["femur"].arrays, pose_a, *PREPARED["tibia"].arrays,
+        n = overlap_regions(PREPARED["femur"].arrays, pose_a, PREPARED["tibia"].arrays,
                             pose_b, fresh)  # fmt: skip
-        m = overlap_regions_into(*PREPARED["femur"].arrays, pose_a, *PREPARED["tibia"].arrays,
+        m = overlap_regions_into(PREPARED["femur"].arrays, pose_a, PREPARED["tibia"].arrays,
                                  pose_b, reused, buffer, candidates)  # fmt: skip
         assert n == m >= 1 and np.array_equal(fresh[:n], reused[:m])
 
 
 def test_kernel_is_callable_from_compiled_code():
-    """The equations of motion call it from nopython code with the ``.arrays`` tuples."""
+    """The equations of motion call it from nopython code with the ``.arrays`` records."""
 
     @numba.njit
     def total_area(curve_a, pose_a, curve_b, pose_b, out):
-        n = overlap_regions(*curve_a, pose_a, *curve_b, pose_b, out)
+        n = overlap_regions(curve_a, pose_a, curve_b, pose_b, out)
         return out[:n, FIELD_AREA].sum()
 
     pose_a, pose_b = _placed_pair("femur", "tibia", 0.2, 1e-3, 1e-4, 0.3, np.array([0.01, 0.0]))

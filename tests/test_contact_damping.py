@@ -23,6 +23,7 @@ from kneesim.forces.contact import (
     REGION_FIELDS,
     overlap_regions,
 )
+from kneesim.forces.contact_law import LENS_SECOND_MOMENT_FACTOR
 from kneesim.model.assemble import (
     PATELLA_BODY_ORDER,
     Free,
@@ -30,11 +31,7 @@ from kneesim.model.assemble import (
     assemble,
     initial_state,
 )
-from kneesim.model.kernel import (
-    CON_COUPLE,
-    LENS_SECOND_MOMENT_FACTOR,
-    evaluate,
-)
+from kneesim.model.kernel import CON_COUPLE, evaluate
 from kneesim.model.knee import build_knee_model
 from kneesim.parameters import load_parameter_set
 
@@ -69,8 +66,8 @@ def pf_region(model):
     """The single patella-trochlea overlap region at ``POSES`` (kernel fields)."""
     com = {b: anatomical_to_com_pose(model.knee, b, POSES[b]) for b in PATELLA_BODY_ORDER}
     out = np.zeros((MAX_REGIONS, REGION_FIELDS))
-    n = overlap_regions(*model.data.contact_curves_a[PF], com["patella"],
-                        *model.data.contact_curves_b[PF], com["femur"], out)  # fmt: skip
+    n = overlap_regions(model.data.contact_curves_a[PF], com["patella"],
+                        model.data.contact_curves_b[PF], com["femur"], out)  # fmt: skip
     assert n == 1
     return out[0], com
 
@@ -142,8 +139,8 @@ def test_lens_second_moment_matches_the_exact_one(models, shift):
     patella_com = anatomical_to_com_pose(knee, "patella", shift)
     femur_com = anatomical_to_com_pose(knee, "femur", (0.0, 0.0, 0.0))
     out = np.zeros((MAX_REGIONS, REGION_FIELDS))
-    n = overlap_regions(*model.data.contact_curves_a[PF], patella_com,
-                        *model.data.contact_curves_b[PF], femur_com, out)  # fmt: skip
+    n = overlap_regions(model.data.contact_curves_a[PF], patella_com,
+                        model.data.contact_curves_b[PF], femur_com, out)  # fmt: skip
     assert n == 1
     region = out[0]
     lenses = shapely_lenses(knee.curves["patella"], np.array(shift),

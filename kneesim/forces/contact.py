@@ -82,6 +82,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from fractions import Fraction
 from math import comb
+from typing import NamedTuple
 
 import numba
 import numpy as np
@@ -175,8 +176,36 @@ CIRCLE_RADIUS_PAD_M = 1e-9
 # ----------------------------------------------------------------------------------------------
 
 
-#: Position of ``chunk_radius`` (one entry per chunk) in :attr:`ContactCurve.arrays`.
-ARRAYS_CHUNK_RADIUS = 7
+class ChunkPolynomial(NamedTuple):
+    """A curve's polynomial as the kernel evaluates it: the chunk expansions of
+    :class:`ContactCurve` (``taylor_u0``, ``taylor_x``, ``taylor_y``) and ``chunks_per_u`` =
+    ``(n - 1) / CHUNK_SEGMENTS``, the chunks per unit ``u`` [-] (maps ``u`` to its chunk)."""
+
+    u0: NDArray[np.float64]
+    x: NDArray[np.float64]
+    y: NDArray[np.float64]
+    chunks_per_u: float
+
+
+class CurveArrays(NamedTuple):
+    """One outline's compiled data: the record the overlap kernel takes per curve.
+
+    The fields are those of :class:`ContactCurve` (the same arrays, bone frame), its chunk
+    expansions gathered in ``polynomial`` (:class:`ChunkPolynomial`). numba passes a named
+    tuple as one value and reads a field as a member of it; the helpers that evaluate a
+    curve take only its ``polynomial`` (and material side), so their calls pass no more
+    values than separate arrays would.
+    """
+
+    material_side: float
+    vertex_u: NDArray[np.float64]
+    vertex_xy: NDArray[np.float64]
+    vertex_tangent: NDArray[np.float64]
+    segment_centre: NDArray[np.float64]
+    segment_radius: NDArray[np.float64]
+    chunk_centre: NDArray[np.float64]
+    chunk_radius: NDArray[np.float64]
+    polynomial: ChunkPolynomial
 
 
 @dataclass(frozen=True, eq=False)
@@ -221,20 +250,13 @@ class ContactCurve:
     taylor_y: NDArray[np.float64]
 
     @property
-    def arrays(self) -> tuple:
-        """The kernel arguments of this curve, in :func:`overlap_regions` order."""
-        return (
-            self.material_side,
-            self.vertex_u,
-            self.vertex_xy,
-            self.vertex_tangent,
-            self.segment_centre,
-            self.segment_radius,
-            self.chunk_centre,
-            self.chunk_radius,
-            self.taylor_u0,
-            self.taylor_x,
-            self.taylor_y,
+    def arrays(self) -> CurveArrays:
+        """This curve's record for the compiled kernel (:func:`overlap_regions`)."""
+        polynomial = ChunkPolynomial(
+            self.taylor_u0, self.taylor_x, self.taylor_y, (self.n_coarse - 1) / CHUNK_SEGMENTS
+        )
+        return CurveArrays(
+            *(getattr(self, name) for name in CurveArrays._fields[:-1]), polynomial=polynomial
         )
 
     @property
@@ -419,8 +441,9 @@ def prepare_contact_curve(curve: BoneCurve, n_coarse: int = DEFAULT_N_COARSE) ->
 
 
 # ----------------------------------------------------------------------------------------------
-# Compiled kernel. A curve's polynomial is passed around as ``(u0, tx, ty, cpu)`` = (taylor_u0,
-# taylor_x, taylor_y, chunks per unit u); ``rel = (cos, sin, tx, ty)`` maps A's frame into B's.
+# Compiled kernel. Each curve is one :class:`CurveArrays` record (``a`` for A, ``b`` for B);
+# the helpers that evaluate a curve take its :class:`ChunkPolynomial` (``poly_a``, ``poly_b``)
+# and B's material side ``side_b``; ``rel = (cos, sin, tx, ty)`` maps A's frame into B's.
 # ``fastmath={"contract"}`` only allows fused multiply-adds (no reassociation, NaN rules kept).
 # The helpers never allocate, so they are compiled without Numba's reference-counting runtime
 # (``_nrt=False``, the workaround the Numba maintainers give in numba/numba#2345 and #2350):
@@ -445,9 +468,10 @@ def _estrin(table, chunk, row, t, t2, t4, t8):
 
 
 @numba.njit(**_JIT)
-def _evaluate(u0, tx, ty, chunks_per_u, u):
-    """Point, first and second ``u``-derivative of a chunk-expanded outline at ``u`` [m]."""
-    chunk = int(u * chunks_per_u)
+def _evaluate(poly, u):
+    """Point, first and second ``u``-derivative of a curve's chunk expansion at ``u`` [m]."""
+    u0, tx, ty = poly.u0, poly.x, poly.y
+    chunk = int(u * poly.chunks_per_u)
     if chunk < 0:
         chunk = 0
     elif chunk >= u0.shape[0]:
@@ -467,7 +491,7 @@ def _evaluate(u0, tx, ty, chunks_per_u, u):
 
 
 @numba.njit(**_JIT)
-def _project(px, py, v, tol, side_b, b_u0, b_tx, b_ty, b_cpu):
+def _project(px, py, v, tol, side_b, poly_b):
     """Foot point of ``(px, py)`` (B's frame) on B by Newton from ``v``.
 
     Returns ``(foot, v, g, nx, ny, qx1, qy1, qx2, qy2, f2)``: the foot status (``FOOT_*``),
@@ -478,7 +502,7 @@ def _project(px, py, v, tol, side_b, b_u0, b_tx, b_ty, b_cpu):
     qx = qy = qx1 = qy1 = qx2 = qy2 = f2 = 0.0
     foot = FOOT_FAILED
     for _ in range(MAX_PROJECTION_ITERATIONS):
-        qx, qy, qx1, qy1, qx2, qy2 = _evaluate(b_u0, b_tx, b_ty, b_cpu, v)
+        qx, qy, qx1, qy1, qx2, qy2 = _evaluate(poly_b, v)
         rx = qx - px
         ry = qy - py
         speed2 = qx1 * qx1 + qy1 * qy1
@@ -502,14 +526,14 @@ def _project(px, py, v, tol, side_b, b_u0, b_tx, b_ty, b_cpu):
 
 
 @numba.njit(**_JIT)
-def _probe(u, v, rel, a_u0, a_tx, a_ty, a_cpu, side_b, b_u0, b_tx, b_ty, b_cpu):
+def _probe(u, v, rel, poly_a, side_b, poly_b):
     """Signed distance ``g`` of ``P_A(u)`` to B and its first two ``u``-derivatives.
 
     Returns ``(foot, v, g, g', g'', px, py, speed)``: foot status and parameter ``v`` on B,
     ``P_A(u)`` in B's frame [m] and ``|P_A'(u)|`` [m per unit u].
     """
     c, s, tx, ty = rel
-    x, y, dx, dy, ddx, ddy = _evaluate(a_u0, a_tx, a_ty, a_cpu, u)
+    x, y, dx, dy, ddx, ddy = _evaluate(poly_a, u)
     px = c * x - s * y + tx
     py = s * x + c * y + ty
     px1 = c * dx - s * dy
@@ -517,7 +541,7 @@ def _probe(u, v, rel, a_u0, a_tx, a_ty, a_cpu, side_b, b_u0, b_tx, b_ty, b_cpu):
     px2 = c * ddx - s * ddy
     py2 = s * ddx + c * ddy
     foot, v, g, nx, ny, qx1, qy1, qx2, qy2, f2 = _project(
-        px, py, v, REFINE_PROJECTION_TOL_M, side_b, b_u0, b_tx, b_ty, b_cpu
+        px, py, v, REFINE_PROJECTION_TOL_M, side_b, poly_b
     )
     gp = px1 * nx + py1 * ny
     # g'' = P'' . n + (P' . dn/dv) dv*/du, with dv*/du = P' . Q' / f2 (implicit function of
@@ -533,118 +557,96 @@ def _probe(u, v, rel, a_u0, a_tx, a_ty, a_cpu, side_b, b_u0, b_tx, b_ty, b_cpu):
 
 
 @numba.njit(**_JIT)
-def _classify_vertex(
-    i,
-    j_hint,
-    rel,
-    a_vertex_u,
-    a_vertex_xy,
-    a_vertex_tangent,
-    side_b,
-    b_vertex_u,
-    b_vertex_xy,
-    b_vertex_tangent,
-    b_u0,
-    b_tx,
-    b_ty,
-    b_cpu,
-):
+def _classify_vertex(i, j_hint, rel, a, b):
     """``(foot, u, v, g, g')`` at A's vertex ``i``, the foot search starting near B's vertex
     ``j_hint``: walk to B's nearest vertex, predict the foot along its tangent, then Newton."""
     c, s, tx, ty = rel
-    px = c * a_vertex_xy[i, 0] - s * a_vertex_xy[i, 1] + tx
-    py = s * a_vertex_xy[i, 0] + c * a_vertex_xy[i, 1] + ty
-    n_b = b_vertex_u.shape[0]
+    px = c * a.vertex_xy[i, 0] - s * a.vertex_xy[i, 1] + tx
+    py = s * a.vertex_xy[i, 0] + c * a.vertex_xy[i, 1] + ty
+    b_xy = b.vertex_xy
+    n_b = b.vertex_u.shape[0]
     j = j_hint
-    best = (b_vertex_xy[j, 0] - px) ** 2 + (b_vertex_xy[j, 1] - py) ** 2
+    best = (b_xy[j, 0] - px) ** 2 + (b_xy[j, 1] - py) ** 2
     for direction in (1, -1):
         while 0 <= j + direction < n_b:
-            d2 = (b_vertex_xy[j + direction, 0] - px) ** 2 + (
-                b_vertex_xy[j + direction, 1] - py
-            ) ** 2
+            d2 = (b_xy[j + direction, 0] - px) ** 2 + (b_xy[j + direction, 1] - py) ** 2
             if d2 >= best:
                 break
             best = d2
             j += direction
-    tbx = b_vertex_tangent[j, 0]
-    tby = b_vertex_tangent[j, 1]
-    along = ((px - b_vertex_xy[j, 0]) * tbx + (py - b_vertex_xy[j, 1]) * tby) / (tbx**2 + tby**2)
-    v_guess = min(max(b_vertex_u[j] + along, 0.0), 1.0)
+    tbx = b.vertex_tangent[j, 0]
+    tby = b.vertex_tangent[j, 1]
+    along = ((px - b_xy[j, 0]) * tbx + (py - b_xy[j, 1]) * tby) / (tbx**2 + tby**2)
+    v_guess = min(max(b.vertex_u[j] + along, 0.0), 1.0)
     foot, v, g, nx, ny, _qx1, _qy1, _qx2, _qy2, _f2 = _project(
-        px, py, v_guess, VERTEX_PROJECTION_TOL_M, side_b, b_u0, b_tx, b_ty, b_cpu
+        px, py, v_guess, VERTEX_PROJECTION_TOL_M, b.material_side, b.polynomial
     )
-    tangent_x = c * a_vertex_tangent[i, 0] - s * a_vertex_tangent[i, 1]
-    tangent_y = s * a_vertex_tangent[i, 0] + c * a_vertex_tangent[i, 1]
-    return foot, a_vertex_u[i], v, g, tangent_x * nx + tangent_y * ny
+    tangent_x = c * a.vertex_tangent[i, 0] - s * a.vertex_tangent[i, 1]
+    tangent_y = s * a.vertex_tangent[i, 0] + c * a.vertex_tangent[i, 1]
+    return foot, a.vertex_u[i], v, g, tangent_x * nx + tangent_y * ny
 
 
 @numba.njit(**_JIT)
-def _find_root(ua, ga, ub, gb, v, rel, a_u0, a_tx, a_ty, a_cpu, side_b, b_u0, b_tx, b_ty, b_cpu):
+def _find_root(ua, ga, ub, gb, v, rel, poly_a, side_b, poly_b):
     """Intersection in ``[ua, ub]`` where ``g`` changes class (``g < 0`` is inside B).
 
     Bracketed Newton on ``g(u) = 0`` with bisection fallback. Returns ``(ok, u, v, px, py)``
     with the intersection ``P_A(u) = P_B(v)`` in B's frame [m]; ``ok`` requires a converged
     zero with an interior foot on B.
     """
-    a = ua
-    b = ub
-    inside_a = ga < 0.0
-    u = a + (b - a) * ga / (ga - gb)
-    if not (a <= u <= b):
-        u = 0.5 * (a + b)
+    lo = ua
+    hi = ub
+    inside_lo = ga < 0.0
+    u = lo + (hi - lo) * ga / (ga - gb)
+    if not (lo <= u <= hi):
+        u = 0.5 * (lo + hi)
     for _ in range(MAX_ROOT_ITERATIONS):
-        foot, v, g, gp, _gpp, px, py, speed = _probe(
-            u, v, rel, a_u0, a_tx, a_ty, a_cpu, side_b, b_u0, b_tx, b_ty, b_cpu
-        )
+        foot, v, g, gp, _gpp, px, py, speed = _probe(u, v, rel, poly_a, side_b, poly_b)
         if foot == FOOT_FAILED:
             return False, u, v, px, py
         if abs(g) <= ROOT_RESIDUAL_TOL_M:
             return foot == FOOT_INTERIOR, u, v, px, py
-        if (g < 0.0) == inside_a:
-            a = u
+        if (g < 0.0) == inside_lo:
+            lo = u
         else:
-            b = u
-        if (b - a) * speed <= ROOT_STEP_TOL_M:
+            hi = u
+        if (hi - lo) * speed <= ROOT_STEP_TOL_M:
             return abs(g) <= ROOT_ACCEPT_TOL_M and foot == FOOT_INTERIOR, u, v, px, py
-        u_new = u - g / gp if gp != 0.0 else 0.5 * (a + b)
-        if not (a < u_new < b):
-            u_new = 0.5 * (a + b)
+        u_new = u - g / gp if gp != 0.0 else 0.5 * (lo + hi)
+        if not (lo < u_new < hi):
+            u_new = 0.5 * (lo + hi)
         u = u_new
     return False, u, v, 0.0, 0.0
 
 
 @numba.njit(**_JIT)
-def _find_class_change(
-    ua, gpa, ub, gpb, inside, v, rel, a_u0, a_tx, a_ty, a_cpu, side_b, b_u0, b_tx, b_ty, b_cpu
-):
+def _find_class_change(ua, gpa, ub, gpb, inside, v, rel, poly_a, side_b, poly_b):
     """Point in ``(ua, ub)`` where ``g`` leaves the class ``inside`` near a stationary point.
 
     ``g'`` changes sign over the segment (a near-tangency of the outlines); bracketed Newton
     on ``g' = 0`` walks to the stationary point and stops as soon as ``g`` changes class.
     Returns ``(found, u, v, g)``.
     """
-    a = ua
-    b = ub
-    negative_a = gpa < 0.0
-    u = a + (b - a) * gpa / (gpa - gpb)
-    if not (a < u < b):
-        u = 0.5 * (a + b)
+    lo = ua
+    hi = ub
+    negative_lo = gpa < 0.0
+    u = lo + (hi - lo) * gpa / (gpa - gpb)
+    if not (lo < u < hi):
+        u = 0.5 * (lo + hi)
     for _ in range(MAX_ROOT_ITERATIONS):
-        foot, v, g, gp, gpp, _px, _py, speed = _probe(
-            u, v, rel, a_u0, a_tx, a_ty, a_cpu, side_b, b_u0, b_tx, b_ty, b_cpu
-        )
+        foot, v, g, gp, gpp, _px, _py, speed = _probe(u, v, rel, poly_a, side_b, poly_b)
         if foot != FOOT_INTERIOR:
             return False, u, v, g
         if (g < 0.0) != inside:
             return True, u, v, g
-        if (gp < 0.0) == negative_a:
-            a = u
+        if (gp < 0.0) == negative_lo:
+            lo = u
         else:
-            b = u
-        u_new = u - gp / gpp if gpp != 0.0 else 0.5 * (a + b)
-        if not (a < u_new < b):
-            u_new = 0.5 * (a + b)
-        if abs(u_new - u) * speed <= TURN_STEP_TOL_M or (b - a) * speed <= TURN_STEP_TOL_M:
+            hi = u
+        u_new = u - gp / gpp if gpp != 0.0 else 0.5 * (lo + hi)
+        if not (lo < u_new < hi):
+            u_new = 0.5 * (lo + hi)
+        if abs(u_new - u) * speed <= TURN_STEP_TOL_M or (hi - lo) * speed <= TURN_STEP_TOL_M:
             return False, u, v, g
         u = u_new
     return False, u, v, 0.0
@@ -664,9 +666,7 @@ def _store_intersection(buffer, count, u, v, px, py, entry):
 
 
 @numba.njit(**_JIT)
-def _segment_intersections(
-    left, right, buffer, count, rel, a_u0, a_tx, a_ty, a_cpu, side_b, b_u0, b_tx, b_ty, b_cpu
-):
+def _segment_intersections(left, right, buffer, count, rel, poly_a, side_b, poly_b):
     """Find the intersections on one active segment of A and append them (in ``u`` order).
 
     ``left``/``right`` are the vertex classifications ``(foot, u, v, g, g')``. A sign change
@@ -680,9 +680,7 @@ def _segment_intersections(
     inside_l = g_l < 0.0
     inside_r = g_r < 0.0
     if inside_l != inside_r:
-        found, u, v, x, y = _find_root(
-            u_l, g_l, u_r, g_r, v_l, rel, a_u0, a_tx, a_ty, a_cpu, side_b, b_u0, b_tx, b_ty, b_cpu
-        )
+        found, u, v, x, y = _find_root(u_l, g_l, u_r, g_r, v_l, rel, poly_a, side_b, poly_b)
         if found:
             count = _store_intersection(buffer, count, u, v, x, y, inside_r)
         return count
@@ -691,31 +689,12 @@ def _segment_intersections(
     if not (dip or bump) or foot_l != FOOT_INTERIOR or foot_r != FOOT_INTERIOR:
         return count
     found, u_m, v_m, g_m = _find_class_change(
-        u_l,
-        gp_l,
-        u_r,
-        gp_r,
-        inside_l,
-        v_l,
-        rel,
-        a_u0,
-        a_tx,
-        a_ty,
-        a_cpu,
-        side_b,
-        b_u0,
-        b_tx,
-        b_ty,
-        b_cpu,
+        u_l, gp_l, u_r, gp_r, inside_l, v_l, rel, poly_a, side_b, poly_b
     )
     if not found:
         return count
-    found1, u1, v1, x1, y1 = _find_root(
-        u_l, g_l, u_m, g_m, v_m, rel, a_u0, a_tx, a_ty, a_cpu, side_b, b_u0, b_tx, b_ty, b_cpu
-    )
-    found2, u2, v2, x2, y2 = _find_root(
-        u_m, g_m, u_r, g_r, v_m, rel, a_u0, a_tx, a_ty, a_cpu, side_b, b_u0, b_tx, b_ty, b_cpu
-    )
+    found1, u1, v1, x1, y1 = _find_root(u_l, g_l, u_m, g_m, v_m, rel, poly_a, side_b, poly_b)
+    found2, u2, v2, x2, y2 = _find_root(u_m, g_m, u_r, g_r, v_m, rel, poly_a, side_b, poly_b)
     if found1 and found2:
         count = _store_intersection(buffer, count, u1, v1, x1, y1, not inside_l)
         count = _store_intersection(buffer, count, u2, v2, x2, y2, inside_l)
@@ -734,25 +713,7 @@ def _segment_integrals(px, py, qx, qy):
 
 
 @numba.njit(**_JIT)
-def _lens_integrals(
-    u_start,
-    u_end,
-    v_end,
-    v_start,
-    ox,
-    oy,
-    ex,
-    ey,
-    rel,
-    a_u0,
-    a_tx,
-    a_ty,
-    a_cpu,
-    b_u0,
-    b_tx,
-    b_ty,
-    b_cpu,
-):
+def _lens_integrals(u_start, u_end, v_end, v_start, ox, oy, ex, ey, rel, poly_a, poly_b):
     """Green's-theorem area and first moments of the loop ``A: u_start -> u_end`` then
     ``B: v_end -> v_start`` (B's frame, coordinates relative to ``(ox, oy)`` = ``P_A(u_start)``;
     ``(ex, ey)`` = ``P_A(u_end)``).
@@ -764,8 +725,8 @@ def _lens_integrals(
     Returns ``(signed area [m^2], integral x dA [m^3], integral y dA [m^3])``.
     """
     c, s, tx, ty = rel
-    end_x, end_y, _dx, _dy, _ddx, _ddy = _evaluate(b_u0, b_tx, b_ty, b_cpu, v_end)
-    start_x, start_y, _dx, _dy, _ddx, _ddy = _evaluate(b_u0, b_tx, b_ty, b_cpu, v_start)
+    end_x, end_y, _dx, _dy, _ddx, _ddy = _evaluate(poly_b, v_end)
+    start_x, start_y, _dx, _dy, _ddx, _ddy = _evaluate(poly_b, v_start)
     twice_area, x2_dy, y2_dx = _segment_integrals(ex - ox, ey - oy, end_x - ox, end_y - oy)
     closing = _segment_integrals(start_x - ox, start_y - oy, 0.0, 0.0)
     twice_area += closing[0]
@@ -774,7 +735,7 @@ def _lens_integrals(
     half = 0.5 * (u_end - u_start)
     mid = 0.5 * (u_end + u_start)
     for j in range(GAUSS_LEGENDRE_NODES):
-        x, y, dx, dy, _ddx, _ddy = _evaluate(a_u0, a_tx, a_ty, a_cpu, mid + half * _GL_NODES[j])
+        x, y, dx, dy, _ddx, _ddy = _evaluate(poly_a, mid + half * _GL_NODES[j])
         px = c * x - s * y + tx - ox
         py = s * x + c * y + ty - oy
         dpx = (c * dx - s * dy) * half
@@ -786,7 +747,7 @@ def _lens_integrals(
     half = 0.5 * (v_start - v_end)
     mid = 0.5 * (v_start + v_end)
     for j in range(GAUSS_LEGENDRE_NODES):
-        x, y, dx, dy, _ddx, _ddy = _evaluate(b_u0, b_tx, b_ty, b_cpu, mid + half * _GL_NODES[j])
+        x, y, dx, dy, _ddx, _ddy = _evaluate(poly_b, mid + half * _GL_NODES[j])
         px = x - ox
         py = y - oy
         dpx = dx * half
@@ -817,65 +778,75 @@ def _is_lens(buffer, count, k, side_a, side_b):
 
 
 @numba.njit(**_JIT)
-def _near_segment_of_b(
-    scx,
-    scy,
-    radius,
-    candidates,
-    n_candidates,
-    b_segment_centre,
-    b_segment_radius,
-    b_chunk_centre,
-    b_chunk_radius,
-):
-    """Index of a segment of B whose circle meets the circle ``(scx, scy, radius)``, or -1."""
-    n_segments_b = b_segment_radius.shape[0]
+def _near_segment_of_b(scx, scy, radius, candidates, n_candidates, b):
+    """Index of a segment of ``b`` whose circle meets the circle ``(scx, scy, radius)``, or -1
+    (only segments of the candidate chunks are tried)."""
+    n_segments_b = b.segment_radius.shape[0]
     for q in range(n_candidates):
         chunk = candidates[q]
-        reach = radius + b_chunk_radius[chunk]
-        dx = scx - b_chunk_centre[chunk, 0]
-        dy = scy - b_chunk_centre[chunk, 1]
+        reach = radius + b.chunk_radius[chunk]
+        dx = scx - b.chunk_centre[chunk, 0]
+        dy = scy - b.chunk_centre[chunk, 1]
         if dx * dx + dy * dy > reach * reach:
             continue
         for j in range(chunk * CHUNK_SEGMENTS, min((chunk + 1) * CHUNK_SEGMENTS, n_segments_b)):
-            reach = radius + b_segment_radius[j]
-            dx = scx - b_segment_centre[j, 0]
-            dy = scy - b_segment_centre[j, 1]
+            reach = radius + b.segment_radius[j]
+            dx = scx - b.segment_centre[j, 0]
+            dy = scy - b.segment_centre[j, 1]
             if dx * dx + dy * dy <= reach * reach:
                 return j
     return -1
 
 
 @numba.njit(**_JIT)
-def overlap_regions_into(
-    a_side,
-    a_vertex_u,
-    a_vertex_xy,
-    a_vertex_tangent,
-    a_segment_centre,
-    a_segment_radius,
-    a_chunk_centre,
-    a_chunk_radius,
-    a_taylor_u0,
-    a_taylor_x,
-    a_taylor_y,
-    pose_a,
-    b_side,
-    b_vertex_u,
-    b_vertex_xy,
-    b_vertex_tangent,
-    b_segment_centre,
-    b_segment_radius,
-    b_chunk_centre,
-    b_chunk_radius,
-    b_taylor_u0,
-    b_taylor_x,
-    b_taylor_y,
-    pose_b,
-    out,
-    buffer,
-    candidates,
-):
+def _candidate_chunks(ccx, ccy, radius, b, candidates):
+    """Chunks of ``b`` whose circles meet the circle ``(ccx, ccy, radius)``, written into
+    ``candidates``; returns their number."""
+    n_candidates = 0
+    for cbk in range(b.chunk_radius.shape[0]):
+        dx = ccx - b.chunk_centre[cbk, 0]
+        dy = ccy - b.chunk_centre[cbk, 1]
+        reach = radius + b.chunk_radius[cbk]
+        if dx * dx + dy * dy <= reach * reach:
+            candidates[n_candidates] = cbk
+            n_candidates += 1
+    return n_candidates
+
+
+@numba.njit(**_JIT)
+def _intersections(rel, a, b, buffer, candidates):
+    """All intersections of A (placed by ``rel`` in B's frame) with B, in A's ``u`` order,
+    written into ``buffer``; returns their number."""
+    c, s, tx, ty = rel
+    n_a = a.vertex_u.shape[0]
+    count = 0
+    left = (FOOT_FAILED, 0.0, 0.0, 0.0, 0.0)
+    left_index = -1
+    for ca in range(a.chunk_radius.shape[0]):
+        ccx = c * a.chunk_centre[ca, 0] - s * a.chunk_centre[ca, 1] + tx
+        ccy = s * a.chunk_centre[ca, 0] + c * a.chunk_centre[ca, 1] + ty
+        n_candidates = _candidate_chunks(ccx, ccy, a.chunk_radius[ca], b, candidates)
+        if n_candidates == 0:
+            continue
+        for i in range(ca * CHUNK_SEGMENTS, min((ca + 1) * CHUNK_SEGMENTS, n_a - 1)):
+            scx = c * a.segment_centre[i, 0] - s * a.segment_centre[i, 1] + tx
+            scy = s * a.segment_centre[i, 0] + c * a.segment_centre[i, 1] + ty
+            j = _near_segment_of_b(scx, scy, a.segment_radius[i], candidates, n_candidates, b)
+            if j < 0:
+                continue
+            if left_index != i:
+                left = _classify_vertex(i, j, rel, a, b)
+            right = _classify_vertex(i + 1, j, rel, a, b)
+            count = _segment_intersections(
+                left, right, buffer, count, rel, a.polynomial, b.material_side, b.polynomial
+            )
+            left = right
+            left_index = i + 1
+    return count
+
+
+@numba.njit(**_JIT)
+def overlap_regions_into(curve_a, pose_a, curve_b, pose_b, out, buffer, candidates):
     """:func:`overlap_regions` with caller-provided work arrays, so that nothing is allocated
     per call (the right-hand side passes its scratch): ``buffer``
     ``(MAX_INTERSECTIONS, INTERSECTION_FIELDS)`` and ``candidates`` (int64, at least one per
@@ -887,139 +858,34 @@ def overlap_regions_into(
     gy = pose_a[1] - pose_b[1]
     c = np.cos(pose_a[2] - pose_b[2])
     s = np.sin(pose_a[2] - pose_b[2])
-    tx = cb * gx + sb * gy
-    ty = -sb * gx + cb * gy
-    rel = (c, s, tx, ty)
-    n_a = a_vertex_u.shape[0]
-    a_cpu = (n_a - 1) / CHUNK_SEGMENTS
-    b_cpu = (b_vertex_u.shape[0] - 1) / CHUNK_SEGMENTS
-    a_u0, a_tx, a_ty = a_taylor_u0, a_taylor_x, a_taylor_y
-    b_u0, b_tx, b_ty = b_taylor_u0, b_taylor_x, b_taylor_y
-
-    count = 0
-    left = (FOOT_FAILED, 0.0, 0.0, 0.0, 0.0)
-    left_index = -1
-    for ca in range(a_chunk_radius.shape[0]):
-        ccx = c * a_chunk_centre[ca, 0] - s * a_chunk_centre[ca, 1] + tx
-        ccy = s * a_chunk_centre[ca, 0] + c * a_chunk_centre[ca, 1] + ty
-        n_candidates = 0
-        for cbk in range(b_chunk_radius.shape[0]):
-            dx = ccx - b_chunk_centre[cbk, 0]
-            dy = ccy - b_chunk_centre[cbk, 1]
-            reach = a_chunk_radius[ca] + b_chunk_radius[cbk]
-            if dx * dx + dy * dy <= reach * reach:
-                candidates[n_candidates] = cbk
-                n_candidates += 1
-        if n_candidates == 0:
-            continue
-        for i in range(ca * CHUNK_SEGMENTS, min((ca + 1) * CHUNK_SEGMENTS, n_a - 1)):
-            scx = c * a_segment_centre[i, 0] - s * a_segment_centre[i, 1] + tx
-            scy = s * a_segment_centre[i, 0] + c * a_segment_centre[i, 1] + ty
-            j = _near_segment_of_b(
-                scx,
-                scy,
-                a_segment_radius[i],
-                candidates,
-                n_candidates,
-                b_segment_centre,
-                b_segment_radius,
-                b_chunk_centre,
-                b_chunk_radius,
-            )
-            if j < 0:
-                continue
-            if left_index != i:
-                left = _classify_vertex(
-                    i,
-                    j,
-                    rel,
-                    a_vertex_u,
-                    a_vertex_xy,
-                    a_vertex_tangent,
-                    b_side,
-                    b_vertex_u,
-                    b_vertex_xy,
-                    b_vertex_tangent,
-                    b_u0,
-                    b_tx,
-                    b_ty,
-                    b_cpu,
-                )
-            right = _classify_vertex(
-                i + 1,
-                j,
-                rel,
-                a_vertex_u,
-                a_vertex_xy,
-                a_vertex_tangent,
-                b_side,
-                b_vertex_u,
-                b_vertex_xy,
-                b_vertex_tangent,
-                b_u0,
-                b_tx,
-                b_ty,
-                b_cpu,
-            )
-            count = _segment_intersections(
-                left,
-                right,
-                buffer,
-                count,
-                rel,
-                a_u0,
-                a_tx,
-                a_ty,
-                a_cpu,
-                b_side,
-                b_u0,
-                b_tx,
-                b_ty,
-                b_cpu,
-            )
-            left = right
-            left_index = i + 1
-
+    rel = (c, s, cb * gx + sb * gy, -sb * gx + cb * gy)
+    count = _intersections(rel, curve_a, curve_b, buffer, candidates)
+    side_a = curve_a.material_side
     n_regions = 0
     for k in range(count - 1):
         if n_regions >= MAX_REGIONS:
             break
-        if not _is_lens(buffer, count, k, a_side, b_side):
+        if not _is_lens(buffer, count, k, side_a, curve_b.material_side):
             continue
         ox = buffer[k, _INT_X]
         oy = buffer[k, _INT_Y]
         ex = buffer[k + 1, _INT_X]
         ey = buffer[k + 1, _INT_Y]
         area, moment_x, moment_y = _lens_integrals(
-            buffer[k, _INT_U],
-            buffer[k + 1, _INT_U],
-            buffer[k + 1, _INT_V],
-            buffer[k, _INT_V],
-            ox,
-            oy,
-            ex,
-            ey,
-            rel,
-            a_u0,
-            a_tx,
-            a_ty,
-            a_cpu,
-            b_u0,
-            b_tx,
-            b_ty,
-            b_cpu,
-        )
+            buffer[k, _INT_U], buffer[k + 1, _INT_U], buffer[k + 1, _INT_V], buffer[k, _INT_V],
+            ox, oy, ex, ey, rel, curve_a.polynomial, curve_b.polynomial,
+        )  # fmt: skip
         chord_x = ex - ox
         chord_y = ey - oy
         chord = np.sqrt(chord_x * chord_x + chord_y * chord_y)
-        if area * a_side <= 0.0 or chord == 0.0:
+        if area * side_a <= 0.0 or chord == 0.0:
             continue
         lcx = ox + moment_x / area
         lcy = oy + moment_y / area
-        lnx = -a_side * chord_y / chord
-        lny = a_side * chord_x / chord
+        lnx = -side_a * chord_y / chord
+        lny = side_a * chord_x / chord
         r = n_regions
-        out[r, FIELD_AREA] = area * a_side
+        out[r, FIELD_AREA] = area * side_a
         out[r, FIELD_CENTROID_X] = pose_b[0] + cb * lcx - sb * lcy
         out[r, FIELD_CENTROID_Y] = pose_b[1] + sb * lcx + cb * lcy
         out[r, FIELD_NORMAL_X] = cb * lnx - sb * lny
@@ -1041,43 +907,17 @@ def overlap_work(n_chunks):
 
 
 @numba.njit(cache=True)
-def overlap_regions(
-    a_side,
-    a_vertex_u,
-    a_vertex_xy,
-    a_vertex_tangent,
-    a_segment_centre,
-    a_segment_radius,
-    a_chunk_centre,
-    a_chunk_radius,
-    a_taylor_u0,
-    a_taylor_x,
-    a_taylor_y,
-    pose_a,
-    b_side,
-    b_vertex_u,
-    b_vertex_xy,
-    b_vertex_tangent,
-    b_segment_centre,
-    b_segment_radius,
-    b_chunk_centre,
-    b_chunk_radius,
-    b_taylor_u0,
-    b_taylor_x,
-    b_taylor_y,
-    pose_b,
-    out,
-):
+def overlap_regions(curve_a, pose_a, curve_b, pose_b, out):
     """Overlap lenses of outline A (placed by ``pose_a``) and outline B (placed by ``pose_b``).
 
-    Call as ``overlap_regions(*curve_a.arrays, pose_a, *curve_b.arrays, pose_b, out)``.
+    Call as ``overlap_regions(curve_a.arrays, pose_a, curve_b.arrays, pose_b, out)``.
 
     Parameters
     ----------
-    a_side ... a_taylor_y : ``ContactCurve.arrays`` of A (see :class:`ContactCurve`)
+    curve_a, curve_b : CurveArrays
+        The records of A and B (:attr:`ContactCurve.arrays`), each in its bone frame.
     pose_a : (3,) float64 array
         ``(X, Y, theta)`` of A's body [m, m, rad].
-    b_side ... b_taylor_y : ``ContactCurve.arrays`` of B
     pose_b : (3,) float64 array
         Pose of B's body [m, m, rad].
     out : (MAX_REGIONS, REGION_FIELDS) float64 array
@@ -1090,36 +930,8 @@ def overlap_regions(
     int
         Number of rows of ``out`` filled (0 when the outlines do not overlap).
     """
-    buffer, candidates = overlap_work(b_chunk_radius.shape[0])
-    return overlap_regions_into(
-        a_side,
-        a_vertex_u,
-        a_vertex_xy,
-        a_vertex_tangent,
-        a_segment_centre,
-        a_segment_radius,
-        a_chunk_centre,
-        a_chunk_radius,
-        a_taylor_u0,
-        a_taylor_x,
-        a_taylor_y,
-        pose_a,
-        b_side,
-        b_vertex_u,
-        b_vertex_xy,
-        b_vertex_tangent,
-        b_segment_centre,
-        b_segment_radius,
-        b_chunk_centre,
-        b_chunk_radius,
-        b_taylor_u0,
-        b_taylor_x,
-        b_taylor_y,
-        pose_b,
-        out,
-        buffer,
-        candidates,
-    )
+    buffer, candidates = overlap_work(curve_b.chunk_radius.shape[0])
+    return overlap_regions_into(curve_a, pose_a, curve_b, pose_b, out, buffer, candidates)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -1154,7 +966,7 @@ def overlap(
     """
     out = np.zeros((MAX_REGIONS, REGION_FIELDS))
     n = overlap_regions(
-        *curve_a.arrays, _pose_array(pose_a), *curve_b.arrays, _pose_array(pose_b), out
+        curve_a.arrays, _pose_array(pose_a), curve_b.arrays, _pose_array(pose_b), out
     )
     return [
         OverlapRegion(

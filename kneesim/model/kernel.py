@@ -32,7 +32,6 @@ import numba
 import numpy as np
 
 from kneesim.forces.contact import (
-    ARRAYS_CHUNK_RADIUS,
     FIELD_AREA,
     FIELD_CENTROID_X,
     FIELD_CENTROID_Y,
@@ -47,6 +46,7 @@ from kneesim.forces.contact import (
     overlap_regions_into,
     overlap_work,
 )  # fmt: skip
+from kneesim.forces.contact_law import region_force
 from kneesim.forces.ligament import elastic_fibre_force
 from kneesim.forces.quadriceps import table_force, wrapped_direction
 from kneesim.forces.viscoelastic import viscoelastic_factor
@@ -61,11 +61,6 @@ FIBRE_FIELDS = 7
 # couple on body A [N m].
 CON_FX, CON_FY, CON_AREA, CON_PX, CON_PY, CON_REGIONS, CON_RATE, CON_COUPLE = range(8)
 CONTACT_FIELDS = 8
-#: Second moment of an overlap region about its centroid along the chord, per unit area and
-#: squared chord length: ``J = A l^2 / 20``, exact for a parabolic lens (the leading-order
-#: shape of the overlap of two smooth curves): depth ``h (1 - 4 s^2 / l^2)`` gives
-#: ``A = 2 h l / 3`` and ``J = h l^3 / 30`` [-].
-LENS_SECOND_MOMENT_FACTOR = 1.0 / 20.0
 # Columns of the viscoelastic table: enabled flag, C0..C3, rate_min, rate_max.
 VISCO_FIELDS = 7
 # Quadriceps: body indices (enabled flag, patella, femur, tibia); geometry (base x, y in the
@@ -104,9 +99,9 @@ class KernelData(NamedTuple):
     fibre_visco: np.ndarray  # (nl, VISCO_FIELDS)
     contact_body: np.ndarray  # (nc, 2) int64: body A, body B
     contact_law: np.ndarray  # (nc, 2): k [N/m^2], beta [s/m]
-    # One entry per contact pair (nc of them): the arrays of curve A (in A's CoM frame) and
-    # of curve B (in B's CoM frame), see forces.contact.ContactCurve.arrays. All entries have
-    # the same numba type, so the kernel indexes the tuples with the pair number.
+    # One entry per contact pair (nc of them): the record of curve A (in A's CoM frame) and
+    # of curve B (in B's CoM frame), forces.contact.CurveArrays. All entries have the same
+    # numba type, so the kernel indexes the tuples with the pair number.
     contact_curves_a: tuple
     contact_curves_b: tuple
     quad_index: np.ndarray  # (4,) int64, QI_* (enabled = 0: no quadriceps)
@@ -136,8 +131,7 @@ class Scratch(NamedTuple):
 
 def make_scratch(data: KernelData, nq: int) -> Scratch:
     nb, nl, nc = len(data.body_kind), len(data.fibre_strength), len(data.contact_law)
-    most_chunks = max((len(curve[ARRAYS_CHUNK_RADIUS]) for curve in data.contact_curves_b),
-                      default=1)  # fmt: skip
+    most_chunks = max((len(curve.chunk_radius) for curve in data.contact_curves_b), default=1)
     intersections, candidates = overlap_work(most_chunks)
     return Scratch(
         np.zeros((nb, 3)), np.zeros((nb, 3)), np.zeros((nb, 3)),
@@ -282,37 +276,20 @@ def velocity_at(pose, velocity, b, x, y):
 
 
 @numba.njit(cache=True, inline="always")
-def curve_overlap(ca, pose_a, cb, pose_b, out, intersections, candidates):
-    """:func:`~kneesim.forces.contact.overlap_regions_into` with each curve's arrays as a
-    tuple and the scratch's work arrays."""
-    return overlap_regions_into(
-        ca[0], ca[1], ca[2], ca[3], ca[4], ca[5], ca[6], ca[7], ca[8], ca[9], ca[10], pose_a,
-        cb[0], cb[1], cb[2], cb[3], cb[4], cb[5], cb[6], cb[7], cb[8], cb[9], cb[10], pose_b,
-        out, intersections, candidates,
-    )  # fmt: skip
-
-
-@numba.njit(cache=True, inline="always")
 def add_contact_forces(data, pose, velocity, wrench, contact_out, regions, intersections,
                        candidates):  # fmt: skip
     """Deformable contact per overlap region (section 4.8), optionally damped.
 
-    Elastic: ``F = k A`` along the region's normal at its centroid (the thesis's law).
-    Damping (``beta > 0``): the overlap as an elastic foundation with the Hunt-Crossley-type
-    line load ``q(s) = k delta(s) (1 + beta ddelta/dt(s))`` along the chord. The relative
-    motion is rigid, so the penetration rate is linear along the chord and the integral
-    gives a force ``k beta A v_n`` (``v_n`` the penetration rate at the centroid) and a
-    couple ``-k beta J (omega_A - omega_B)`` on A about the centroid (``J`` the region's
-    second moment along the chord, :data:`LENS_SECOND_MOMENT_FACTOR`). When the damping
-    would pull (``1 + beta v_n < 0``) force and couple are scaled down together until the
-    normal force is zero, so the damping only ever dissipates and never pulls the bodies
-    together.
+    Each pair's lenses (:func:`~kneesim.forces.contact.overlap_regions_into`) get the force
+    ``F`` along the lens normal at its centroid and the couple ``C`` of
+    :func:`~kneesim.forces.contact_law.region_force` (``F = k A (1 + beta v_n)``, ``v_n`` the
+    penetration rate at the centroid), on A, and their opposites on B.
     """
     for c in range(len(data.contact_law)):
         a, b = data.contact_body[c, 0], data.contact_body[c, 1]
         k, beta = data.contact_law[c, 0], data.contact_law[c, 1]
-        n = curve_overlap(data.contact_curves_a[c], pose[a], data.contact_curves_b[c], pose[b],
-                          regions, intersections, candidates)  # fmt: skip
+        n = overlap_regions_into(data.contact_curves_a[c], pose[a], data.contact_curves_b[c],
+                                 pose[b], regions, intersections, candidates)  # fmt: skip
         out = contact_out[c]
         out[:] = 0.0
         weight = 0.0
@@ -323,18 +300,10 @@ def add_contact_forces(data, pose, velocity, wrench, contact_out, regions, inter
             vxa, vya = velocity_at(pose, velocity, a, cx, cy)
             vxb, vyb = velocity_at(pose, velocity, b, cx, cy)
             penetration_rate = -((vxa - vxb) * nx + (vya - vyb) * ny)
-            damping = beta * penetration_rate
-            # the damping part at full scale, or scaled to leave a zero normal force
-            if damping >= -1.0:
-                scale, force = 1.0, k * area * (1.0 + damping)
-            else:
-                scale, force = -1.0 / damping, 0.0
-            couple = 0.0
-            if beta > 0.0:
-                chord2 = (regions[r, FIELD_CHORD_END_X] - regions[r, FIELD_CHORD_START_X]) ** 2 \
-                    + (regions[r, FIELD_CHORD_END_Y] - regions[r, FIELD_CHORD_START_Y]) ** 2
-                second_moment = LENS_SECOND_MOMENT_FACTOR * area * chord2
-                couple = -scale * k * beta * second_moment * (velocity[a, 2] - velocity[b, 2])
+            chord2 = (regions[r, FIELD_CHORD_END_X] - regions[r, FIELD_CHORD_START_X]) ** 2 \
+                + (regions[r, FIELD_CHORD_END_Y] - regions[r, FIELD_CHORD_START_Y]) ** 2
+            force, couple = region_force(k, beta, area, chord2, penetration_rate,
+                                         velocity[a, 2] - velocity[b, 2])  # fmt: skip
             add_point_force(wrench, pose, a, cx, cy, force * nx, force * ny)
             add_point_force(wrench, pose, b, cx, cy, -force * nx, -force * ny)
             wrench[a, 2] += couple
