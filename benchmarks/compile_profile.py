@@ -115,9 +115,11 @@ def main() -> None:
     per_function, per_pass = attribute(recorder.events)
     total = sum(r["total"] for r in per_function.values())
     llvm = sum(r["llvm"] for r in per_function.values())
-    print(f"workload wall time {wall:.1f} s; compiling {total:.1f} s "
-          f"(front end {total - llvm:.1f} s, LLVM {llvm:.1f} s); "
-          f"{len(per_function)} specialisations compiled, {n_files} cache index files")
+    print(
+        f"workload wall time {wall:.1f} s; compiling {total:.1f} s "
+        f"(front end {total - llvm:.1f} s, LLVM {llvm:.1f} s); "
+        f"{len(per_function)} specialisations compiled, {n_files} cache index files"
+    )
     print(f"\n{'own s':>7} {'LLVM s':>7} {'front s':>7}  specialisation")
     rows = sorted(per_function.items(), key=lambda kv: -kv[1]["total"])
     for label, row in rows[: args.top]:

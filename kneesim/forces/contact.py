@@ -449,21 +449,25 @@ def prepare_contact_curve(curve: BoneCurve, n_coarse: int = DEFAULT_N_COARSE) ->
 # (``_nrt=False``, the workaround the Numba maintainers give in numba/numba#2345 and #2350):
 # otherwise every nested call that receives arrays performs atomic incref/decref pairs, which
 # measured ~45 % of the kernel's time. Only :func:`overlap_regions` (which allocates its two
-# small work buffers) uses the runtime.
+# small work buffers) uses the runtime. numba compiles a helper once per argument type, and a
+# constant argument (a count starting at 0) has its own literal type: such values are passed
+# through ``int()`` so that each helper is compiled once.
 # ----------------------------------------------------------------------------------------------
 
 _JIT = {"cache": True, "fastmath": {"contract"}, "_nrt": False}
+#: The small helpers and those called from one place are inlined by numba (each compiled
+#: function costs ~0.5 s of a first use without a cache); the larger ones called from several
+#: places stay functions of their own.
+_JIT_INLINE = {**_JIT, "inline": "always"}
 
 
-@numba.njit(**_JIT)
-def _estrin(table, chunk, row, t, t2, t4, t8):
-    """Degree-10 polynomial ``table[chunk, row, :]`` at ``t`` by Estrin's scheme (short
-    dependency chains: ~4 fused multiply-adds deep instead of Horner's 10)."""
-    # Indexed element by element: a row view would cost a reference-count update per call.
-    k, r = chunk, row
-    low = (table[k, r, 0] + table[k, r, 1] * t) + t2 * (table[k, r, 2] + table[k, r, 3] * t)
-    mid = (table[k, r, 4] + table[k, r, 5] * t) + t2 * (table[k, r, 6] + table[k, r, 7] * t)
-    high = (table[k, r, 8] + table[k, r, 9] * t) + t2 * table[k, r, 10]
+@numba.njit(**_JIT_INLINE)
+def _estrin(c, t, t2, t4, t8):
+    """Degree-10 polynomial with coefficients ``c`` (lowest power first) at ``t`` by Estrin's
+    scheme (short dependency chains: ~4 fused multiply-adds deep instead of Horner's 10)."""
+    low = (c[0] + c[1] * t) + t2 * (c[2] + c[3] * t)
+    mid = (c[4] + c[5] * t) + t2 * (c[6] + c[7] * t)
+    high = (c[8] + c[9] * t) + t2 * c[10]
     return (low + t4 * mid) + t8 * high
 
 
@@ -480,13 +484,15 @@ def _evaluate(poly, u):
     t2 = t * t
     t4 = t2 * t2
     t8 = t4 * t4
+    # Row views, not the table and a row number: a constant row would make numba compile
+    # one specialisation of _estrin per row (the views cost nothing without reference counts).
     return (
-        _estrin(tx, chunk, 0, t, t2, t4, t8),
-        _estrin(ty, chunk, 0, t, t2, t4, t8),
-        _estrin(tx, chunk, 1, t, t2, t4, t8),
-        _estrin(ty, chunk, 1, t, t2, t4, t8),
-        _estrin(tx, chunk, 2, t, t2, t4, t8),
-        _estrin(ty, chunk, 2, t, t2, t4, t8),
+        _estrin(tx[chunk, 0], t, t2, t4, t8),
+        _estrin(ty[chunk, 0], t, t2, t4, t8),
+        _estrin(tx[chunk, 1], t, t2, t4, t8),
+        _estrin(ty[chunk, 1], t, t2, t4, t8),
+        _estrin(tx[chunk, 2], t, t2, t4, t8),
+        _estrin(ty[chunk, 2], t, t2, t4, t8),
     )
 
 
@@ -556,7 +562,7 @@ def _probe(u, v, rel, poly_a, side_b, poly_b):
     return foot, v, g, gp, gpp, px, py, np.sqrt(px1 * px1 + py1 * py1)
 
 
-@numba.njit(**_JIT)
+@numba.njit(**_JIT_INLINE)
 def _classify_vertex(i, j_hint, rel, a, b):
     """``(foot, u, v, g, g')`` at A's vertex ``i``, the foot search starting near B's vertex
     ``j_hint``: walk to B's nearest vertex, predict the foot along its tangent, then Newton."""
@@ -652,7 +658,7 @@ def _find_class_change(ua, gpa, ub, gpb, inside, v, rel, poly_a, side_b, poly_b)
     return False, u, v, 0.0
 
 
-@numba.njit(**_JIT)
+@numba.njit(**_JIT_INLINE)
 def _store_intersection(buffer, count, u, v, px, py, entry):
     """Append one intersection (B's frame); returns the new count (a full buffer drops it)."""
     if count >= MAX_INTERSECTIONS:
@@ -701,7 +707,7 @@ def _segment_intersections(left, right, buffer, count, rel, poly_a, side_b, poly
     return count
 
 
-@numba.njit(**_JIT)
+@numba.njit(**_JIT_INLINE)
 def _segment_integrals(px, py, qx, qy):
     """Exact ``(closed-integral terms) x dy - y dx``, ``x^2 dy``, ``y^2 dx`` along the straight
     segment ``p -> q``."""
@@ -712,7 +718,7 @@ def _segment_integrals(px, py, qx, qy):
     )
 
 
-@numba.njit(**_JIT)
+@numba.njit(**_JIT_INLINE)
 def _lens_integrals(u_start, u_end, v_end, v_start, ox, oy, ex, ey, rel, poly_a, poly_b):
     """Green's-theorem area and first moments of the loop ``A: u_start -> u_end`` then
     ``B: v_end -> v_start`` (B's frame, coordinates relative to ``(ox, oy)`` = ``P_A(u_start)``;
@@ -759,7 +765,7 @@ def _lens_integrals(u_start, u_end, v_end, v_start, ox, oy, ex, ey, rel, poly_a,
     return 0.5 * twice_area, 0.5 * x2_dy, -0.5 * y2_dx
 
 
-@numba.njit(**_JIT)
+@numba.njit(**_JIT_INLINE)
 def _is_lens(buffer, count, k, side_a, side_b):
     """Whether intersections ``k`` (entry) and ``k + 1`` (exit) close a lens on both curves."""
     if buffer[k, _INT_ENTRY] == 0.0 or buffer[k + 1, _INT_ENTRY] != 0.0:
@@ -777,7 +783,7 @@ def _is_lens(buffer, count, k, side_a, side_b):
     return True
 
 
-@numba.njit(**_JIT)
+@numba.njit(**_JIT_INLINE)
 def _near_segment_of_b(scx, scy, radius, candidates, n_candidates, b):
     """Index of a segment of ``b`` whose circle meets the circle ``(scx, scy, radius)``, or -1
     (only segments of the candidate chunks are tried)."""
@@ -798,7 +804,7 @@ def _near_segment_of_b(scx, scy, radius, candidates, n_candidates, b):
     return -1
 
 
-@numba.njit(**_JIT)
+@numba.njit(**_JIT_INLINE)
 def _candidate_chunks(ccx, ccy, radius, b, candidates):
     """Chunks of ``b`` whose circles meet the circle ``(ccx, ccy, radius)``, written into
     ``candidates``; returns their number."""
@@ -813,13 +819,13 @@ def _candidate_chunks(ccx, ccy, radius, b, candidates):
     return n_candidates
 
 
-@numba.njit(**_JIT)
+@numba.njit(**_JIT_INLINE)
 def _intersections(rel, a, b, buffer, candidates):
     """All intersections of A (placed by ``rel`` in B's frame) with B, in A's ``u`` order,
     written into ``buffer``; returns their number."""
     c, s, tx, ty = rel
     n_a = a.vertex_u.shape[0]
-    count = 0
+    count = int(0)  # noqa: UP018 (a plain int64 argument of the helpers, not the literal 0)
     left = (FOOT_FAILED, 0.0, 0.0, 0.0, 0.0)
     left_index = -1
     for ca in range(a.chunk_radius.shape[0]):

@@ -48,7 +48,7 @@ of the overlap of two smooth curves): depth ``h (1 - 4 s^2 / l^2)`` gives ``A = 
 and ``J = h l^3 / 30`` [-]."""
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def region_force(k, beta, area, chord_squared, penetration_rate, relative_angular_velocity):
     """Normal force [N] and couple on body A [N m] of one overlap region (module docstring).
 

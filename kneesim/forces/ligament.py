@@ -59,7 +59,7 @@ def constants_from_blankevoort(
     )
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def elastic_fibre_force(length, slack_length, k_q, k_l, eps0):
     """Elastic fibre tension [N] at ``length`` [m], Eqs. 35-37 (scalar, compiled)."""
     stretch = length - slack_length

@@ -35,7 +35,7 @@ from kneesim.config.inputs import check_row_count, csv_data_lines, read_text_fil
 from kneesim.errors import KneesimUserError
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def table_force(flexion_rad, angles_rad, forces_n):
     """Linear interpolation of ``forces_n`` [N] at ``flexion_rad`` [rad], held outside.
 
@@ -53,7 +53,7 @@ def table_force(flexion_rad, angles_rad, forces_n):
     return forces_n[k] + w * (forces_n[k + 1] - forces_n[k])
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def wrapped_direction(bx, by, ox, oy, cx, cy, radius):
     """Unit direction of the tendon at ``B`` and the wrap state (module docstring).
 

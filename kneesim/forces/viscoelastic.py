@@ -39,7 +39,7 @@ COEFFICIENT_UNITS = ("1", "s", "s^2", "s^3")
 """Units of ``C0..C3`` so that ``alpha`` is dimensionless with ``r`` in 1/s."""
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def viscoelastic_factor(
     strain_rate: float,
     c0: float,

@@ -4,6 +4,14 @@ Dormand-Prince 5(4) (explicit), Shampine's Rosenbrock 2(3) (a Jacobian every ste
 Rosenbrock-W method ROS34PW2 (a Jacobian kept over many steps). Each returns ``(samples,
 n_filled, t_reached, y_reached, status, n_rhs, n_accepted, n_rejected, h_next,
 n_jacobians)``.
+
+What a first use without a numba cache compiles: the right-hand side once
+(``kernel._evaluate``, which :func:`~kneesim.model.kernel.rhs_into` calls) and each loop
+once, with the finite-difference Jacobian and the Rosenbrock start inlined into it
+(``inline="always"``): every separately compiled function costs ~0.5 s of such a start, and
+LLVM optimises the right-hand side again in every function that links it (docs/speed.md,
+"Start-up"). The steppers' small helpers (``kneesim.solvers``) stay functions of their own:
+inlined into the three loops they cost as much as they save.
 """
 
 from __future__ import annotations
@@ -17,6 +25,7 @@ from kneesim.model.kernel import (
     KernelData,
     Scratch,
     contact_is_undamped,
+    copy_into,
     rhs_into,
     rhs_into_same_poses,
 )
@@ -40,7 +49,7 @@ def _start(samples, t0, y0, t_eval, h_max, first_step):
     y = y0.copy()
     filled = 0
     while filled < len(t_eval) and t_eval[filled] <= t0:
-        samples[filled] = y
+        copy_into(samples[filled], y)
         filled += 1
     span = t_eval[-1] - t0
     h = min(h_max, INITIAL_STEP_FRACTION * span) if span > 0 else 0.0
@@ -125,13 +134,13 @@ def integrate_samples(data, scratch, t0, y0, t_eval, rtol, atol, h_max, max_step
             dp.dense_value(rcont, (t_eval[filled] - t) / h, samples[filled])
             filled += 1
         t = t_new
-        y[:] = y1
-        k1[:] = k7
+        copy_into(y, y1)
+        copy_into(k1, k7)
         h *= dp.step_factor(e)
     return samples, filled, t, y, status, n_rhs, n_acc, n_rej, h, 0
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _jacobian(data, scratch, t, y, f0, contact0, jac, dfdt, work, fwork):
     """Forward-difference ``df/dy`` and ``df/dt`` at ``(t, y)``.
 
@@ -144,7 +153,7 @@ def _jacobian(data, scratch, t, y, f0, contact0, jac, dfdt, work, fwork):
     reuse = contact_is_undamped(data)
     for j in range(n):
         step = rb.FD_RELATIVE_STEP * max(abs(y[j]), FD_STATE_FLOOR)
-        work[:] = y
+        copy_into(work, y)
         work[j] += step
         if reuse and j >= nq:
             rhs_into_same_poses(data, scratch, t, work, contact0, fwork)
@@ -158,7 +167,7 @@ def _jacobian(data, scratch, t, y, f0, contact0, jac, dfdt, work, fwork):
         dfdt[i] = (fwork[i] - f0[i]) / step_t
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _linearised_start(data, scratch, samples, t0, y0, t_eval, h_max, first_step, f0):
     """Common start of the two Rosenbrock loops: :func:`_start`, ``f0 = f(t0, y0)`` with its
     contact wrench (the finite-difference Jacobian reuses it), and the status of ``f0``."""
@@ -241,14 +250,14 @@ def integrate_samples_stiff(data, scratch, t0, y0, t_eval, rtol, atol, h_max, ma
             h *= max(dp.FAC_MIN, dp.SAFETY * e ** (-rb.ERROR_EXPONENT)) if finite else dp.FAC_MIN
             continue
         n_acc += 1
-        contact0[:] = scratch.contact_wrench  # the last evaluation was f2 = f(t + h, y1)
+        copy_into(contact0, scratch.contact_wrench)  # the last evaluation was f2 = f(t + h, y1)
         t_new = t + h
         while filled < len(t_eval) and t_eval[filled] <= t_new:
             rb.dense_value(y, k1, k2, h, (t_eval[filled] - t) / h, samples[filled])
             filled += 1
         t = t_new
-        y[:] = y1
-        f0[:] = f2
+        copy_into(y, y1)
+        copy_into(f0, f2)
         need_jacobian = True
         fac = dp.FAC_MAX if e == 0.0 else min(dp.FAC_MAX, dp.SAFETY * e ** (-rb.ERROR_EXPONENT))
         h *= max(dp.FAC_MIN, fac)
@@ -301,7 +310,7 @@ def integrate_samples_w(data, scratch, t0, y0, t_eval, rtol, atol, h_max, max_st
         finite = True
         for stage in range(rw.STAGES):
             if stage == 0:
-                fs[:] = f0
+                copy_into(fs, f0)
             else:
                 rw.stage_state(y, u, stage, work)
                 rhs_into(data, scratch, t + rw.STAGE_TIME[stage] * h, work, fs)
@@ -337,9 +346,9 @@ def integrate_samples_w(data, scratch, t0, y0, t_eval, rtol, atol, h_max, max_st
             rw.hermite_value(y, f0, y1, f1, h, (t_eval[filled] - t) / h, samples[filled])
             filled += 1
         t = t_new
-        y[:] = y1
-        f0[:] = f1
-        contact0[:] = scratch.contact_wrench  # the last evaluation was f1 = f(t + h, y1)
+        copy_into(y, y1)
+        copy_into(f0, f1)
+        copy_into(contact0, scratch.contact_wrench)  # the last evaluation was f1 = f(t + h, y1)
         h *= min(1.0, rw.step_factor(e)) if last_rejected else rw.step_factor(e)
         last_rejected = False
     return samples, filled, t, y, status, n_rhs, n_acc, n_rej, h, n_jac

@@ -375,11 +375,21 @@ def accelerations(data, t, q, qd, pose, wrench, qdd, reaction):
             reaction[b, 1] = m * gy - fy
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True, _nrt=False)
 def _evaluate(data, scratch, t, y, contact_wrench, compute_contact):
     """:func:`evaluate`, with the contact wrench computed into ``contact_wrench`` or, when
     ``compute_contact`` is false, taken from it (valid while the poses are unchanged and
-    no pair is damped: then contact depends on the poses alone)."""
+    no pair is damped: then contact depends on the poses alone).
+
+    The one compiled copy of the right-hand side: the force helpers above are inlined into
+    it (``inline="always"``), and every entry point (:func:`evaluate`, :func:`rhs_into`,
+    :func:`rhs_into_same_poses`, the integrators) calls it, so numba types and lowers the
+    model once. It allocates nothing, so it is compiled without numba's reference-counting
+    runtime (``_nrt=False``, as the contact kernel is): a call then costs no reference-count
+    updates of the model's ~30 arrays. Callers pass ``compute_contact`` as ``bool(...)``: a
+    constant ``True`` or ``False`` has its own literal type, and numba would compile the
+    right-hand side once for each.
+    """
     nq = len(scratch.qdd)
     q, qd = y[:nq], y[nq:]
     pose, velocity, wrench = scratch.pose, scratch.velocity, scratch.wrench
@@ -404,7 +414,21 @@ def _evaluate(data, scratch, t, y, contact_wrench, compute_contact):
 @numba.njit(cache=True)
 def evaluate(data, scratch, t, y):
     """All forces and accelerations at ``(t, y)``; fills every detail array of ``scratch``."""
-    _evaluate(data, scratch, t, y, scratch.contact_wrench, True)
+    _evaluate(data, scratch, t, y, scratch.contact_wrench, bool(True))  # noqa: UP018 (not a literal)
+
+
+@numba.njit(cache=True, inline="always")
+def copy_into(dst, src):
+    """``dst[...] = src`` for two C-contiguous arrays of one shape, element by element.
+
+    The compiled code copies arrays with this instead of slice assignment: a slice
+    assignment compiles numba's broadcasting check with its formatted error message (string
+    formatting code, a few seconds of a first use without a cache).
+    """
+    flat_dst = dst.reshape(dst.size)
+    flat_src = src.reshape(src.size)
+    for i in range(flat_src.size):
+        flat_dst[i] = flat_src[i]
 
 
 @numba.njit(cache=True, inline="always")
@@ -418,22 +442,22 @@ def _derivative(scratch, y, dydt):
 @numba.njit(cache=True)
 def rhs_into(data, scratch, t, y, dydt):
     """``dy/dt`` of ``y = [q, dq/dt]`` written into ``dydt`` (the hot path)."""
-    _evaluate(data, scratch, t, y, scratch.contact_wrench, True)
+    _evaluate(data, scratch, t, y, scratch.contact_wrench, bool(True))  # noqa: UP018 (not a literal)
     _derivative(scratch, y, dydt)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def rhs_into_same_poses(data, scratch, t, y, contact_wrench, dydt):
     """:func:`rhs_into` at the poses of an earlier evaluation whose contact wrench is given.
 
     For Jacobian columns that perturb only velocities: without contact damping the contact
     depends on the poses alone, so it is not recomputed (:func:`contact_is_undamped`).
     """
-    _evaluate(data, scratch, t, y, contact_wrench, False)
+    _evaluate(data, scratch, t, y, contact_wrench, bool(False))  # noqa: UP018 (not a literal)
     _derivative(scratch, y, dydt)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def contact_is_undamped(data):
     """Whether no contact pair has damping (contact forces independent of velocities)."""
     for c in range(len(data.contact_law)):

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from kneesim.model.kernel import body_states, evaluate
+from kneesim.model.kernel import body_states, copy_into, evaluate
 
 
 @numba.njit(cache=True)
@@ -24,12 +24,12 @@ def record_details(data, scratch, times, states):
     qdd = np.empty((n,) + scratch.qdd.shape)
     for k in range(n):
         evaluate(data, scratch, times[k], states[k])
-        pose[k] = scratch.pose
-        velocity[k] = scratch.velocity
-        fibre[k] = scratch.fibre
-        contact[k] = scratch.contact
-        reaction[k] = scratch.reaction
-        qdd[k] = scratch.qdd
+        copy_into(pose[k], scratch.pose)
+        copy_into(velocity[k], scratch.velocity)
+        copy_into(fibre[k], scratch.fibre)
+        copy_into(contact[k], scratch.contact)
+        copy_into(reaction[k], scratch.reaction)
+        copy_into(qdd[k], scratch.qdd)
     return pose, velocity, fibre, contact, reaction, qdd
 
 
@@ -43,7 +43,7 @@ def record_poses(data, scratch, times, states):
     for k in range(n):
         body_states(data, times[k], states[k, :nq], states[k, nq:], scratch.pose,
                     scratch.velocity)  # fmt: skip
-        pose[k] = scratch.pose
+        copy_into(pose[k], scratch.pose)
     return pose
 
 
@@ -54,5 +54,5 @@ def record_quadriceps(data, scratch, times, states):
     quad = np.empty((n,) + scratch.quad.shape)
     for k in range(n):
         evaluate(data, scratch, times[k], states[k])
-        quad[k] = scratch.quad
+        copy_into(quad[k], scratch.quad)
     return quad
