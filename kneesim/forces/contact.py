@@ -79,7 +79,7 @@ Deliberately not modelled
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from fractions import Fraction
 from math import comb
 from typing import NamedTuple
@@ -187,27 +187,6 @@ class ChunkPolynomial(NamedTuple):
     chunks_per_u: float
 
 
-class CurveArrays(NamedTuple):
-    """One outline's compiled data: the record the overlap kernel takes per curve.
-
-    The fields are those of :class:`ContactCurve` (the same arrays, bone frame), its chunk
-    expansions gathered in ``polynomial`` (:class:`ChunkPolynomial`). numba passes a named
-    tuple as one value and reads a field as a member of it; the helpers that evaluate a
-    curve take only its ``polynomial`` (and material side), so their calls pass no more
-    values than separate arrays would.
-    """
-
-    material_side: float
-    vertex_u: NDArray[np.float64]
-    vertex_xy: NDArray[np.float64]
-    vertex_tangent: NDArray[np.float64]
-    segment_centre: NDArray[np.float64]
-    segment_radius: NDArray[np.float64]
-    chunk_centre: NDArray[np.float64]
-    chunk_radius: NDArray[np.float64]
-    polynomial: ChunkPolynomial
-
-
 @dataclass(frozen=True, eq=False)
 class ContactCurve:
     """Numba-ready arrays of one outline for :func:`overlap_regions` (all read-only, bone frame).
@@ -267,6 +246,21 @@ class ContactCurve:
     def local_points(self, u: ArrayLike) -> NDArray[np.float64]:
         """Accurate curve points ``(len(u), 2)`` in the bone frame [m] (chunk expansions)."""
         return evaluate_chunked(self.taylor_u0, self.taylor_x, self.taylor_y, self.n_coarse, u)[0]
+
+
+#: Fields of :class:`ContactCurve` that :class:`CurveArrays` holds as they are (all but the
+#: name and the chunk expansions).
+_RECORD_FIELDS = [(f.name, f.type) for f in fields(ContactCurve)][1:-3]
+
+CurveArrays = NamedTuple("CurveArrays", [*_RECORD_FIELDS, ("polynomial", ChunkPolynomial)])
+CurveArrays.__doc__ = """One outline's compiled data: the record the overlap kernel takes per curve.
+
+The fields are those of :class:`ContactCurve` (the same arrays, bone frame), its chunk
+expansions gathered in ``polynomial`` (:class:`ChunkPolynomial`). numba passes a named tuple
+as one value and reads a field as a member of it; the helpers that evaluate a curve take only
+its ``polynomial`` (and material side), so their calls pass no more values than separate
+arrays would.
+"""
 
 
 @dataclass(frozen=True, eq=False)
@@ -451,17 +445,16 @@ def prepare_contact_curve(curve: BoneCurve, n_coarse: int = DEFAULT_N_COARSE) ->
 # measured ~45 % of the kernel's time. Only :func:`overlap_regions` (which allocates its two
 # small work buffers) uses the runtime. numba compiles a helper once per argument type, and a
 # constant argument (a count starting at 0) has its own literal type: such values are passed
-# through ``int()`` so that each helper is compiled once.
+# through ``int()`` so that each helper is compiled once. The helpers are not inlined by numba
+# (``inline="always"``), although that would compile fewer functions: inlined, LLVM fuses
+# other multiply-adds (``contract``), which moved the accelerations by ~2e-14 (relative) and
+# with them an integrator's step sequence.
 # ----------------------------------------------------------------------------------------------
 
 _JIT = {"cache": True, "fastmath": {"contract"}, "_nrt": False}
-#: The small helpers and those called from one place are inlined by numba (each compiled
-#: function costs ~0.5 s of a first use without a cache); the larger ones called from several
-#: places stay functions of their own.
-_JIT_INLINE = {**_JIT, "inline": "always"}
 
 
-@numba.njit(**_JIT_INLINE)
+@numba.njit(**_JIT)
 def _estrin(c, t, t2, t4, t8):
     """Degree-10 polynomial with coefficients ``c`` (lowest power first) at ``t`` by Estrin's
     scheme (short dependency chains: ~4 fused multiply-adds deep instead of Horner's 10)."""
@@ -562,7 +555,7 @@ def _probe(u, v, rel, poly_a, side_b, poly_b):
     return foot, v, g, gp, gpp, px, py, np.sqrt(px1 * px1 + py1 * py1)
 
 
-@numba.njit(**_JIT_INLINE)
+@numba.njit(**_JIT)
 def _classify_vertex(i, j_hint, rel, a, b):
     """``(foot, u, v, g, g')`` at A's vertex ``i``, the foot search starting near B's vertex
     ``j_hint``: walk to B's nearest vertex, predict the foot along its tangent, then Newton."""
@@ -658,7 +651,7 @@ def _find_class_change(ua, gpa, ub, gpb, inside, v, rel, poly_a, side_b, poly_b)
     return False, u, v, 0.0
 
 
-@numba.njit(**_JIT_INLINE)
+@numba.njit(**_JIT)
 def _store_intersection(buffer, count, u, v, px, py, entry):
     """Append one intersection (B's frame); returns the new count (a full buffer drops it)."""
     if count >= MAX_INTERSECTIONS:
@@ -707,7 +700,7 @@ def _segment_intersections(left, right, buffer, count, rel, poly_a, side_b, poly
     return count
 
 
-@numba.njit(**_JIT_INLINE)
+@numba.njit(**_JIT)
 def _segment_integrals(px, py, qx, qy):
     """Exact ``(closed-integral terms) x dy - y dx``, ``x^2 dy``, ``y^2 dx`` along the straight
     segment ``p -> q``."""
@@ -718,7 +711,7 @@ def _segment_integrals(px, py, qx, qy):
     )
 
 
-@numba.njit(**_JIT_INLINE)
+@numba.njit(**_JIT)
 def _lens_integrals(u_start, u_end, v_end, v_start, ox, oy, ex, ey, rel, poly_a, poly_b):
     """Green's-theorem area and first moments of the loop ``A: u_start -> u_end`` then
     ``B: v_end -> v_start`` (B's frame, coordinates relative to ``(ox, oy)`` = ``P_A(u_start)``;
@@ -765,7 +758,7 @@ def _lens_integrals(u_start, u_end, v_end, v_start, ox, oy, ex, ey, rel, poly_a,
     return 0.5 * twice_area, 0.5 * x2_dy, -0.5 * y2_dx
 
 
-@numba.njit(**_JIT_INLINE)
+@numba.njit(**_JIT)
 def _is_lens(buffer, count, k, side_a, side_b):
     """Whether intersections ``k`` (entry) and ``k + 1`` (exit) close a lens on both curves."""
     if buffer[k, _INT_ENTRY] == 0.0 or buffer[k + 1, _INT_ENTRY] != 0.0:
@@ -783,7 +776,7 @@ def _is_lens(buffer, count, k, side_a, side_b):
     return True
 
 
-@numba.njit(**_JIT_INLINE)
+@numba.njit(**_JIT)
 def _near_segment_of_b(scx, scy, radius, candidates, n_candidates, b):
     """Index of a segment of ``b`` whose circle meets the circle ``(scx, scy, radius)``, or -1
     (only segments of the candidate chunks are tried)."""
@@ -804,7 +797,7 @@ def _near_segment_of_b(scx, scy, radius, candidates, n_candidates, b):
     return -1
 
 
-@numba.njit(**_JIT_INLINE)
+@numba.njit(**_JIT)
 def _candidate_chunks(ccx, ccy, radius, b, candidates):
     """Chunks of ``b`` whose circles meet the circle ``(ccx, ccy, radius)``, written into
     ``candidates``; returns their number."""
@@ -819,7 +812,7 @@ def _candidate_chunks(ccx, ccy, radius, b, candidates):
     return n_candidates
 
 
-@numba.njit(**_JIT_INLINE)
+@numba.njit(**_JIT)
 def _intersections(rel, a, b, buffer, candidates):
     """All intersections of A (placed by ``rel`` in B's frame) with B, in A's ``u`` order,
     written into ``buffer``; returns their number."""
