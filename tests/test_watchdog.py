@@ -241,3 +241,26 @@ def test_single_run_past_its_limit_is_one_line_and_keeps_finished_cases(tmp_path
         with h5py.File(out, "r") as f:
             assert f.attrs["status"] == "failed"
             assert "time limit" in str(f.attrs["message"])
+
+
+def test_a_limit_that_lands_in_a_finaliser_still_stops_the_body(capsys):
+    """The watchdog's exception raised inside a ``__del__`` (or a weakref callback, as
+    inside h5py and numba) cannot propagate from there: Python would print "Exception
+    ignored" and the body would run on past its limit. It is raised again after the
+    finaliser returns."""
+
+    class SlowToCollect:
+        def __del__(self):
+            deadline = time.perf_counter() + 0.3
+            while time.perf_counter() < deadline:  # the limit falls due in here
+                pass
+
+    with pytest.raises(TimeLimitExceeded):
+        with time_limit(0.05):
+            SlowToCollect()  # collected at once, spinning in its finaliser
+            deadline = time.perf_counter() + 5.0
+            while time.perf_counter() < deadline:
+                pass
+            raise AssertionError("the limit that landed in the finaliser did not stop the body")
+    err = capsys.readouterr().err
+    assert "Exception ignored" not in err and "Traceback" not in err

@@ -212,12 +212,44 @@ def numba_compile_time() -> tuple[float, bool]:
     return _COMPILE_CLOCK.read()
 
 
+#: Delay before a watchdog's exception that landed in a finaliser is raised again [s]: time
+#: for the unraisable hook to return (microseconds); the body runs at most this much longer.
+REDELIVER_DELAY_S = 0.01
+
+#: Watchdogs that have fired, by their exception type (each watchdog has its own), for
+#: :func:`_on_unraisable`.
+_FIRED: dict[type, _Watchdog] = {}
+_FIRED_LOCK = threading.Lock()
+
+
+def _on_unraisable(unraisable) -> None:
+    """``sys.unraisablehook``: a watchdog's exception that landed in a finaliser or weakref
+    callback, where Python cannot propagate it (it would print an "Exception ignored"
+    traceback and the run would go on), is raised again in its thread; anything else goes
+    to the hook that was installed before."""
+    with _FIRED_LOCK:
+        dog = _FIRED.get(type(unraisable.exc_value))
+    if dog is None:
+        _on_unraisable.previous(unraisable)
+        return
+    dog.deliver_later()
+
+
+def _install_unraisable_hook() -> None:
+    with _FIRED_LOCK:
+        if sys.unraisablehook is not _on_unraisable:
+            _on_unraisable.previous = sys.unraisablehook
+            sys.unraisablehook = _on_unraisable
+
+
 class _Watchdog:
     """A timer that raises :class:`TimeLimitExceeded` in the thread that started it.
 
     Time in numba's compiler (compiling or loading a kernel) does not count, and the
     exception is never raised while numba compiles: an exception inside the compiler's
-    callbacks would leave numba unable to run the kernel afterwards.
+    callbacks would leave numba unable to run the kernel afterwards. An exception that
+    lands in a finaliser (``__del__``, a weakref callback) cannot propagate from there; it
+    is raised again, from another thread, once the finaliser has returned.
     """
 
     def __init__(self, limit_s: float):
@@ -229,6 +261,7 @@ class _Watchdog:
         self._exc = type("TimeLimitExceeded", (TimeLimitExceeded,), {"limit_s": limit_s})
         self._start = time.perf_counter()
         self._compile_at_start, _ = _COMPILE_CLOCK.read()
+        _install_unraisable_hook()
         self._arm(limit_s)
 
     def _arm(self, delay_s: float) -> None:
@@ -246,7 +279,22 @@ class _Watchdog:
                 self._arm(COMPILE_POLL_S if compiling else self.limit_s - used)
                 return
             self.fired = True
+            with _FIRED_LOCK:
+                _FIRED[self._exc] = self
             _async_raise(self._thread_id, self._exc)
+
+    def deliver_later(self) -> None:
+        """Raise the exception again in the watchdog's thread, :data:`REDELIVER_DELAY_S`
+        from now, from a timer thread: the caller (the unraisable hook, in that thread)
+        returns first."""
+        timer = threading.Timer(REDELIVER_DELAY_S, self._deliver)
+        timer.daemon = True
+        timer.start()
+
+    def _deliver(self) -> None:
+        with self._lock:
+            if self._active:
+                _async_raise(self._thread_id, self._exc)
 
     def stop(self) -> None:
         with self._lock:
@@ -254,6 +302,8 @@ class _Watchdog:
             self._timer.cancel()
             if self.fired:  # raised but perhaps not yet delivered: never let it escape later
                 _async_raise(self._thread_id, None)
+        with _FIRED_LOCK:
+            _FIRED.pop(self._exc, None)
 
 
 @contextlib.contextmanager
