@@ -121,3 +121,14 @@ def test_support_smoothing_never_creates_force_or_negative_values(values, span):
     smooth = robust_loess_on_support(x, y, span)
     assert smooth.shape == y.shape
     assert np.all(smooth[y == 0] == 0.0) and np.all(smooth >= 0.0)
+
+
+def test_support_smoothing_of_subnormal_forces_does_not_overflow():
+    """Subnormal forces beside 1e4 N give a subnormal residual scale: the residuals divided
+    by it are infinite (bisquare weight 0), not an overflow warning."""
+    y = np.array([1e-300, 5e-324, 5e-324, 5e-324, 0.5, 1e-300, 0.0, 0.5, 1e-300, 1e-300, 1e-10,
+                  1.0, 1e-310, 1e-10, 1e-300, 0.5, 9999.99, 1e-10, 5e-324, 1.0, 1.0, 5e-324,
+                  5e-324, 1e-300, 1.0, 0.0, 1e-310])  # fmt: skip
+    smooth = robust_loess_on_support(np.arange(len(y), dtype=float), y, 0.35)
+    assert np.all(np.isfinite(smooth)) and np.all(smooth >= 0.0)
+    assert np.all(smooth[y == 0] == 0.0)

@@ -95,8 +95,11 @@ def _robust_fit(x: np.ndarray, y: np.ndarray, q: int, iterations: int) -> np.nda
         scale = BISQUARE_SCALE * np.median(np.abs(residual))
         if scale <= 0:
             break
-        r = residual / scale
-        robust = np.where(np.abs(r) < 1.0, (1.0 - r * r) ** 2, 0.0)
+        with np.errstate(over="ignore"):  # a subnormal scale: |r| = inf, weight 0
+            r = residual / scale
+        inside = np.abs(r) < 1.0
+        robust = np.zeros(n)
+        robust[inside] = (1.0 - r[inside] ** 2) ** 2
         fit = _local_quadratic(x, y, robust, q)
     return fit
 
