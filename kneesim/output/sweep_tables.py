@@ -202,12 +202,12 @@ class PreviousSweep:
         result columns of the row, marked reused; returns the new rows."""
         table = self.table
         runs, old_runs = table.runs(f), table.runs(self.file)
-        new_ids = list(runs[table.id_column].asstr()[:])
+        row_of = {case_id: row for row, case_id in enumerate(runs[table.id_column].asstr()[:])}
         old_ids = old_runs[table.id_column].asstr()[:]
         rows = []
         for case_id, old_row in reused:
             _copy_case(table.cases(self.file)[old_ids[old_row]], table.cases(f), case_id)
-            row = new_ids.index(case_id)
+            row = row_of[case_id]
             for name in table.result_columns:
                 runs[name][row] = old_runs[name][old_row]
             runs["reused"][row] = 1
