@@ -29,7 +29,7 @@ knee_extension:
   start_flexion_deg: 90             # [deg]
   max_duration_s: 3.0               # [s]
   sample_interval_s: 0.002          # [s]
-  release_s: 0.05                   # [s] withdrawal of the starting support; 0 = sudden
+  release_s: 0.2                    # [s] withdrawal of the starting support; 0 = sudden
   # quadriceps force table: default = the parameter set's (lenhart2015:
   # kneesim/parameters/data/quadriceps_force_lenhart2015.csv)
   # (derivation in its header). Either inline rows [flexion_deg, force_n]:

@@ -1,10 +1,11 @@
 """What the calibration of the default knee rests on (docs/calibration.md, "The trade-offs").
 
 * In the posterior drawer at 90 deg the MCLoblq fibre is the only restraint left once the
-  PCL is torn: without it the tibia finds no equilibrium (why P4b and P2's force cap
-  conflict).
-* The scan of MCLoblq's femoral insertion runs on the documented line, from the shipped
-  lenhart2015 insertion to the LaPrade et al. 2007 origin of the posterior oblique ligament.
+  PCL is torn: without it the tibia finds no equilibrium (why its femoral insertion sets
+  P4b).
+* The scan of MCLoblq's femoral insertion runs on the documented line, from the mapped
+  lenhart2015 insertion to the LaPrade et al. 2007 origin of the posterior oblique ligament,
+  and the shipped insertion lies on it.
 * The nervous-leg femur mode is set by the tibio-femoral contact: its frequency grows about
   as the cube root of the contact stiffness (area law F = k A on a curved profile, A ~
   delta^(3/2), so dF/d(delta) ~ k^(2/3) F^(1/3)), which is why the thesis's 32-37 Hz lie
@@ -59,16 +60,17 @@ def test_pcl_torn_drawer_is_held_by_mcloblq_alone(knee):
         _drawer(knee, {"PCL": 0.0, "MCLoblq": 0.0})
 
 
-def test_scan_line_runs_from_the_shipped_insertion_to_the_laprade_origin():
+def test_scan_line_runs_from_the_mapped_insertion_to_the_laprade_origin():
     scan = _scan_module()
     params, _, _ = load_parameter_set()
     shipped = params.ligaments.fibres["MCLoblq"].femur_m
-    np.testing.assert_allclose(scan.insertion_at(0.0), shipped, atol=1e-9)
+    np.testing.assert_allclose(scan.insertion_at(scan.SHIPPED_SHIFT_MM), shipped, atol=1e-9)
     length_mm = float(np.hypot(*(scan.LAPRADE_FEMUR_M - scan.LENHART_FEMUR_M))) * 1e3
     assert length_mm == pytest.approx(22.15, abs=0.05)
+    np.testing.assert_allclose(scan.insertion_at(0.0), scan.LENHART_FEMUR_M, atol=1e-9)
     np.testing.assert_allclose(scan.insertion_at(length_mm), scan.LAPRADE_FEMUR_M, atol=1e-6)
     # proximal (+y) and slightly posterior (-x)
-    step = np.subtract(scan.insertion_at(4.0), shipped)
+    step = np.subtract(scan.insertion_at(4.0), scan.LENHART_FEMUR_M)
     assert step[1] > 0.0 > step[0]
 
 

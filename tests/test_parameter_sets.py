@@ -29,6 +29,10 @@ from kneesim.parameters.lenhart2015 import (
 
 #: Calibration may move a reference strain by at most this much from the mapped value.
 REFERENCE_STRAIN_ALLOWANCE = 0.03
+#: The posterior oblique ligament's femoral origin after LaPrade et al. 2007 (J Bone Joint
+#: Surg Am 89:2000), Table 5 frame [m] (docs/calibration.md): MCLoblq's femoral insertion is
+#: calibrated on the line between the mapped lenhart2015 point and this one.
+LAPRADE_POL_FEMUR_M = (-0.0289, 0.0404)
 
 
 @pytest.mark.parametrize("name", sorted(PARAMETER_SETS))
@@ -98,7 +102,10 @@ def test_shipped_lenhart_set_is_the_mapping():
     raw = yaml.safe_load(data_path(PARAMETER_SETS["lenhart2015"]).read_text(encoding="utf-8"))
     for name, mapped in mapped_fibres().items():
         shipped = raw["ligaments"]["fibres"][name]
-        assert shipped["femur_m"] == pytest.approx(list(mapped.proximal_m), abs=5e-6)
+        if name == "MCLoblq":
+            _assert_between(shipped["femur_m"], mapped.proximal_m, LAPRADE_POL_FEMUR_M)
+        else:
+            assert shipped["femur_m"] == pytest.approx(list(mapped.proximal_m), abs=5e-6)
         assert shipped["tibia_m"] == pytest.approx(list(mapped.distal_m), abs=5e-6)
         assert shipped["stiffness_n"] == pytest.approx(mapped.stiffness_n)
         assert shipped["bundle"] == mapped.bundle
@@ -109,6 +116,14 @@ def test_shipped_lenhart_set_is_the_mapping():
     assert raw["patella"]["apex_m"] == pytest.approx(list(tendon.proximal_m), abs=5e-6)
     assert raw["patellar_tendon"]["slack_length_m"] == pytest.approx(tendon.slack_length_m,
                                                                      abs=5e-6)
+
+
+def _assert_between(point, start, end, tol_m=5e-6):
+    """``point`` lies on the segment from ``start`` to ``end`` (within ``tol_m`` [m])."""
+    p, a, b = (np.asarray(v, dtype=float) for v in (point, start, end))
+    along = float((p - a) @ (b - a) / ((b - a) @ (b - a)))
+    assert 0.0 <= along <= 1.0
+    assert np.hypot(*(p - (a + along * (b - a)))) <= tol_m
 
 
 def test_each_fibre_has_its_reference_strain_at_the_default_pose():

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from kneesim.errors import SolverFailure
+from kneesim.exercises import loaded_tibia
 from kneesim.exercises.drawer import FEMUR_STANDING_POSE, cross_z, tibia_state
 from kneesim.exercises.laxity import LaxityBlock, run_laxity
 from kneesim.exercises.loaded_tibia import (
@@ -121,5 +122,45 @@ def test_posterior_force_moves_the_tibia_posteriorly(lenhart):
 def test_no_restraint_is_a_clear_failure(lenhart):
     """Without ligaments nothing holds the tibia on the sloped plateau: no equilibrium."""
     block = LaxityBlock(flexion_deg=25, force_n=134, steps=2)
-    with pytest.raises(SolverFailure, match="laxity test"):
+    with pytest.raises(SolverFailure, match="laxity test.*no sign change"):
         run_laxity(lenhart, np.zeros(10), block)
+
+
+#: MCLoblq's femoral insertion 5 mm along the line from the lenhart2015 projection to the
+#: LaPrade et al. 2007 origin (benchmarks/calibration/scan_mcloblq.py), Table 5 frame [m]:
+#: the fibre is slack at 90 deg, so the PCL-torn posterior drawer travels ~7 mm almost
+#: freely before the fibre takes the force.
+LATE_MCLOBLQ_FEMUR_M = [-0.0278, 0.02327]
+
+
+@pytest.fixture(scope="module")
+def late_restraint():
+    overrides = {"ligaments.fibres.MCLoblq.femur_m": LATE_MCLOBLQ_FEMUR_M}
+    params, profiles, _ = load_parameter_set(parameter_set_path("lenhart2015"), overrides)
+    return build_knee_model(params, profiles)
+
+
+def _pcl_torn_drawer(knee):
+    return run_laxity(knee, resolve_strengths({"PCL": 0.0}),
+                      LaxityBlock(flexion_deg=90, force_n=-134, steps=14))
+
+
+def test_a_restraint_that_engages_late_is_found_by_displacement_control(late_restraint):
+    """A force step across millimetres of nearly free travel: every step an equilibrium."""
+    r = _pcl_torn_drawer(late_restraint)
+    probe = StaticProbe(late_restraint, resolve_strengths({"PCL": 0.0}))
+    assert np.all(np.diff(r.translation_m) < 0)
+    assert r.translation_m[1] < -2e-3  # the first 9.6 N step travels millimetres
+    for k, pose in enumerate(r.tibia_pose):
+        s = tibia_state(probe, FEMUR_STANDING_POSE, pose, gravity=False)
+        load = rotation(pose[2]) @ np.array([r.force_n[k], r.compressive_load_n])
+        total = s.fibre_force_xy_n.sum(axis=0) + s.contact_force_n + load
+        assert np.max(np.abs(total)) <= 10 * RESIDUAL_FORCE_TOL_N, k
+    assert r.fibre_force_n[-1, r.fibre("MCLoblq")] > 100.0  # what holds the tibia
+
+
+def test_levenberg_marquardt_alone_misses_the_late_restraint(late_restraint, monkeypatch):
+    """The same test without the displacement-controlled fallback finds no equilibrium."""
+    monkeypatch.setattr(loaded_tibia, "_travel_to_balance", lambda *args: None)
+    with pytest.raises(SolverFailure, match="no sign change"):
+        _pcl_torn_drawer(late_restraint)

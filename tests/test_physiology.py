@@ -1,9 +1,8 @@
 """The default knee behaves like a knee: physiological targets P1-P4 (docs/physiology.md).
 
-Asserted as properties of the default parameter set. The targets the default knee is known
-to miss (P2's ACLant isometry, PCLpos-PCLant order and 150 N cap; P4b's PCL-torn increase;
-docs/calibration.md says why) are asserted as far as they hold, so a change that makes
-them worse fails too.
+Asserted as properties of the default parameter set. The parts of P2 the default knee is
+known to miss (ACLant isometry, PCLpos-PCLant order; docs/calibration.md says why) are
+asserted as far as they hold, so a change that makes them worse fails too.
 """
 
 import json
@@ -14,11 +13,11 @@ import pytest
 
 from kneesim.study.check import check_physiology
 
-#: Bounds of the known misses [-, N, mm]: the current values with a margin, so that a
-#: regression is caught (docs/calibration.md has the figures).
-ACLANT_RANGE_MAX = 0.08
-FLEXION_FORCE_MAX_N = 400.0
-POSTERIOR_TORN_EXTRA_MIN_MM = 0.5
+#: Bound of the known miss [-]: the current ACLant strain range over 0-90 deg (0.057) with
+#: a margin, so that a regression is caught (docs/calibration.md has the figures).
+ACLANT_RANGE_MAX = 0.065
+#: P2's force cap [N] (physiological-targets.md).
+FLEXION_FORCE_MAX_N = 150.0
 
 
 @pytest.fixture(scope="module")
@@ -59,9 +58,9 @@ def test_p4a_lachman(targets):
 
 def test_p4b_posterior_drawer(targets):
     p4b = targets["P4b"]
+    assert p4b.passed, p4b.value
     assert p4b.figures["intact_mm"] <= 6.0
-    extra = p4b.figures["pcl_torn_mm"] - p4b.figures["intact_mm"]
-    assert extra >= POSTERIOR_TORN_EXTRA_MIN_MM
+    assert 5.0 <= p4b.figures["pcl_torn_mm"] - p4b.figures["intact_mm"] <= 12.0
 
 
 def test_c1_ankle_reaction(targets):

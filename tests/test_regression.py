@@ -28,7 +28,9 @@ from kneesim.parameters import load_parameter_set, parameter_set_path
 
 DATA = Path(__file__).resolve().parent / "data"
 #: One stored file per shipped parameter set (the Table 5 one keeps the results of
-#: kneesim 0.1, so code changes are checked against results computed before them).
+#: kneesim 0.1, so code changes are checked against results computed before them; only
+#: ``intact_visco_40`` was recomputed, when a duration of 12 periods stopped being cut to 11
+#: by the rounding of 0.3 s / 0.025 s).
 REFERENCES = {
     "lenhart2015": DATA / "regression_nervous_leg_lenhart2015.json",
     "granados2015_table5": DATA / "regression_nervous_leg.json",

@@ -183,12 +183,17 @@ def test_ctrl_c_that_lands_in_a_finaliser_stops_the_run_without_a_traceback(tmp_
 
 @pytest.mark.slow
 def test_ctrl_c_in_a_serial_sweep(tmp_path):
-    """-j 1 runs the cases in this process, inside the compiled integrator."""
+    """-j 1 runs the cases in this process, inside the compiled integrator.
+
+    Viscoelastic cases that cannot meet their steady-state tolerance run to their 20 s
+    limit (seconds of wall time each), so the signal lands inside a case (an undamped
+    elastic case would stop after its short measuring window).
+    """
     out = tmp_path / "s.h5"
     scenario = tmp_path / "s.yaml"
     scenario.write_text("exercise: nervous_leg\nexcitation: {frequencies_hz: [20, 30, 40, 45]}\n"
-                        "steady_state: {max_duration_s: 3, rtol: 1.0e-12}\n"
-                        "sweep: {models: elastic, reference: true}\n")  # fmt: skip
+                        "steady_state: {max_duration_s: 20, rtol: 1.0e-12}\n"
+                        "sweep: {models: viscoelastic, reference: true}\n")  # fmt: skip
     proc = subprocess.Popen([KNEESIM, "sweep", "--scenario", str(scenario), "-j", "1", "-o",
                              str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True)  # fmt: skip

@@ -48,7 +48,28 @@ def test_zero_excitation_stays_at_equilibrium(knee, equilibrium):
 def test_deficiency_changes_the_equilibrium(knee, equilibrium):
     weak = solve_seated_equilibrium(knee, resolve_strengths({"ACL": 0.05}))
     acl = [0, 1]
-    # at 5 % strength the ACL carries about a quarter of its intact force (0.26 on the
-    # default knee): the weakened fibres are stretched further before the tibia settles
-    assert weak.fibre_forces_n[acl].sum() < 0.3 * equilibrium.fibre_forces_n[acl].sum()
+    # at 5 % strength the ACL carries well under half its intact force (0.38 on the default
+    # knee): the weakened fibres are stretched further before the tibia settles
+    assert weak.fibre_forces_n[acl].sum() < 0.5 * equilibrium.fibre_forces_n[acl].sum()
     assert not np.allclose(weak.tibia_pose, equilibrium.tibia_pose)
+
+
+def test_both_cruciates_torn_is_reached_by_weakening_them_in_steps(knee, monkeypatch):
+    """With ACL and PCL torn nothing holds the seated tibia near the intact pose (MCLdeep
+    engages 7 mm anteriorly): the direct solve fails, the strength continuation finds it."""
+    from kneesim.exercises import seated
+
+    strengths = resolve_strengths({"ACL": 0.0, "PCL": 0.0})
+    eq = solve_seated_equilibrium(knee, strengths)
+    probe = seated.StaticProbe(knee, strengths)
+    poses = {"femur": eq.femur_pose, "tibia": eq.tibia_pose}
+    assert np.max(np.abs(probe.moments_about(poses, seated.PIVOTS))) <= EQUILIBRIUM_MOMENT_TOL_NM
+    assert np.all(eq.fibre_forces_n[:4] == 0.0)
+    assert eq.fibre_forces_n.sum() > 1.0  # held by the fibres that are left
+
+    def no_continuation(*args):
+        raise seated.SolverFailure("no continuation")
+
+    monkeypatch.setattr(seated, "_weakened_in_steps", no_continuation)
+    with pytest.raises(seated.SolverFailure):
+        solve_seated_equilibrium(knee, strengths)

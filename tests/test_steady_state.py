@@ -34,3 +34,14 @@ def test_tracker_needs_consecutive_agreement():
     assert not tracker.add(1.5)  # changed
     assert not tracker.add(1.5001)  # one period agrees
     assert tracker.add(1.5002)  # two in a row
+
+
+@given(periods=st.integers(min_value=3, max_value=400),
+       frequency=st.sampled_from([5.0, 7.0, 10.0, 20.0, 37.0, 40.0, 0.1 * 333]))  # fmt: skip
+def test_a_duration_of_whole_periods_runs_them_all(periods, frequency):
+    """``max_duration_s`` = k periods written in decimal runs k periods, not k - 1 (the
+    floating-point quotient 0.3 / 0.05 is 5.999999999999999)."""
+    from kneesim.exercises.nervous_leg import NervousLegSettings, _period_budget
+
+    settings = NervousLegSettings(frequency, 1e-3, max_duration_s=periods / frequency)
+    assert _period_budget(settings, undamped=False)[1] == periods

@@ -35,3 +35,21 @@ def test_dask_local_cluster_matches_the_local_executor(tmp_path):
                               == "f"), name  # fmt: skip
     assert np.array_equal(a.modes["natural_frequency"], b.modes["natural_frequency"],
                           equal_nan=True)  # fmt: skip
+
+
+def test_a_local_cluster_takes_a_free_port_when_the_dask_default_is_held(knee):
+    """Two local clusters at once (two sweeps, two test processes): the second must not
+    warn (an error here, warnings being errors) that Dask's default port 8787 is taken."""
+    pytest.importorskip("distributed")
+    import socket
+
+    from kneesim.study.executors import make_executor
+
+    with socket.socket() as held:
+        try:
+            held.bind(("", 8787))
+            held.listen()
+        except OSError:
+            pass  # already held by something else: the same situation
+        executor = make_executor(knee, "dask", workers=1)
+        executor.close()

@@ -264,3 +264,28 @@ def test_a_limit_that_lands_in_a_finaliser_still_stops_the_body(capsys):
             raise AssertionError("the limit that landed in the finaliser did not stop the body")
     err = capsys.readouterr().err
     assert "Exception ignored" not in err and "Traceback" not in err
+
+
+class _RaisesInFinaliser:
+    def __del__(self):
+        raise ValueError("raised in a finaliser")
+
+
+def test_nested_run_and_watchdog_hooks_pass_other_unraisables_on_once(tmp_path, monkeypatch):
+    """A run's Ctrl-C handling with a watchdog inside it (a single run with a time limit,
+    a serial sweep's cases) shares one unraisable hook, which never calls itself: an
+    exception of someone else's finaliser reaches the hook installed before, once."""
+    from kneesim.study.interrupts import run_interruptible
+
+    seen = []
+    monkeypatch.setattr(sys, "unraisablehook", lambda u: seen.append(type(u.exc_value)))
+
+    def body():
+        with time_limit(60.0):
+            with time_limit(30.0):
+                _RaisesInFinaliser()
+        _RaisesInFinaliser()
+        return 1
+
+    assert run_interruptible(body, tmp_path / "absent.h5", time_limit_s=60.0) == 1
+    assert seen == [ValueError, ValueError]

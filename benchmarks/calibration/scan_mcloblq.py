@@ -1,7 +1,8 @@
 """Scan of the MCLoblq (posterior oblique ligament) femoral insertion against P1-P4.
 
 Moves the fibre's femoral insertion along the straight line from the lenhart2015
-projection (the MCLp strands' mean femoral end point, the shipped value) to the origin of
+projection (the MCLp strands' mean femoral end point; the shipped insertion is
+:data:`SHIPPED_SHIFT_MM` along the line) to the origin of
 the posterior oblique ligament that LaPrade et al. 2007 (J Bone Joint Surg Am 89:2000)
 place by the adductor tubercle, 22.1 mm proximal and 1.4 mm posterior of it in the
 Table 5 frame (docs/calibration.md), with the fibre's reference strain at each given
@@ -40,8 +41,11 @@ from kneesim.parameters import load_parameter_set
 from kneesim.study.check import FLEXION_LOAD_N, check_physiology
 
 #: MCLoblq femoral insertion of the lenhart2015 mapping (MCLp strands' mean, projected),
-#: Table 5 frame [m] (kneesim/parameters/data/lenhart2015_knee.yaml).
+#: Table 5 frame [m] (``python -m kneesim.parameters.lenhart2015``).
 LENHART_FEMUR_M = np.array([-0.02748, 0.01828])
+#: Where along the line the shipped insertion lies [mm]
+#: (kneesim/parameters/data/lenhart2015_knee.yaml, docs/calibration.md).
+SHIPPED_SHIFT_MM = 6.0
 #: Posterior oblique ligament origin after LaPrade et al. 2007 (adductor tubercle region,
 #: beside the superficial MCL's femoral origin), in the Table 5 frame [m]
 #: (docs/calibration.md, "Moving the fibre").
@@ -101,7 +105,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--shift-mm", type=_floats, required=True,
                         help="comma list of shifts along the line [mm]")  # fmt: skip
-    parser.add_argument("--reference-strain", type=_floats, default=[-0.0002],
+    parser.add_argument("--reference-strain", type=_floats, default=[0.0298],
                         help="comma list of MCLoblq reference strains [-]")  # fmt: skip
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="extra override for every variant (value as YAML)")  # fmt: skip

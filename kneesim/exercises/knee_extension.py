@@ -16,7 +16,7 @@ away; the rest is the patella rocking once the quadriceps unwraps, which contact
 reaches, :func:`~kneesim.model.kernel.add_contact_forces`).
 Here, by default, the tibia and the patella start held by the support wrench that balances
 them exactly (the negative of their net wrench at the start) and the support is withdrawn
-by a C2 ramp over ``release_s`` (default 50 ms, four periods of that rocking), so the run
+by a C2 ramp over ``release_s`` (default 0.2 s, 16 periods of that rocking), so the run
 starts from rest in equilibrium and the release excites almost nothing; ``release_s = 0``
 is the thesis's sudden release. The quadriceps preload ``F_pre`` is the table value at the
 start flexion; the kernel's C2 ramp over ``ramp_s`` (default 0) can blend from it to the
@@ -88,10 +88,13 @@ END_TIME_TOLERANCE_S = 1e-12
 EQUILIBRIUM_FORCE_TOL_N = 1e-6
 #: Moment-to-force scale in the residual [m] (the size of the joint).
 MOMENT_SCALE_M = 0.05
-#: Default withdrawal time of the starting support [s]: four periods of the 75-85 Hz tibial
+#: Default withdrawal time of the starting support [s]: 16 periods of the 75-85 Hz tibial
 #: rocking a sudden release excites (measured, docs/model.md "Gentle start"), so the C2 ramp's
-#: spectrum there is negligible, and about a tenth of the 0.47 s default extension.
-DEFAULT_RELEASE_S = 0.05
+#: spectrum there is negligible, and about a sixth of the ~1.2 s default extension. The
+#: PCL-deficient default knee needs it that long: its tibia hangs at 90 deg on the patellar
+#: tendon alone, and withdrawn over 0.05-0.1 s the support leaves the elastic knee bouncing
+#: off the femur until it dislocates (0.2 s extends it, docs/model.md "Gentle start").
+DEFAULT_RELEASE_S = 0.2
 
 
 @dataclass(frozen=True)

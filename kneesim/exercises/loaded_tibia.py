@@ -17,9 +17,17 @@ the point where ``F_ext`` acts changes only the moment the hold takes (reported 
 tuberosity level given by the caller), not the translational equilibrium.
 
 Solved with ``scipy.optimize.least_squares`` (Levenberg-Marquardt) in millimetre unknowns,
-by continuation from the previous equilibrium. Forces use the elastic fibre law
-(``alpha = 1``: zero strain rate). Not modelled: muscles, menisci, friction, out-of-plane
-motion.
+by continuation from the previous equilibrium. Where Levenberg-Marquardt does not converge
+it falls back on displacement control, the usual remedy of force-controlled quasi-static
+solvers across a soft stretch of the load-displacement curve: a slack fibre that engages
+only after millimetres of free travel leaves the force nearly flat there, so a Newton step
+from a small residual jumps far past the equilibrium (off the tibial plateau, where contact
+is lost). The tibia is then moved along its anterior-posterior axis in steps of
+:data:`TRAVEL_STEP_MM`, each position with its compressive balance along the tibia solved
+in one dimension, until the anterior-posterior residual changes sign; the bracketed
+position is refined (Brent) and polished by Levenberg-Marquardt to the same tolerance.
+Forces use the elastic fibre law (``alpha = 1``: zero strain rate). Not modelled: muscles,
+menisci, friction, out-of-plane motion.
 """
 
 from __future__ import annotations
@@ -28,7 +36,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.optimize import least_squares
+from scipy.optimize import brentq, least_squares
 
 from kneesim.errors import SolverFailure
 from kneesim.exercises.drawer import (
@@ -53,6 +61,20 @@ MAX_EVALUATIONS = 400
 #: protocol (a relaxed shank held by the examiner, physiological target P2); 15 N the middle.
 DEFAULT_COMPRESSIVE_LOAD_N = 15.0
 MM_PER_M = 1e3
+#: Step of the displacement-controlled fallback along the tibial anterior axis [mm]: well
+#: below the 1-5 mm over which a fibre of the default knee goes from slack to carrying the
+#: clinical 134 N, so a sign change of the residual is not stepped over.
+TRAVEL_STEP_MM = 0.25
+#: Farthest the fallback moves the tibia from its guess [mm]: beyond any clinical laxity
+#: (grade III posterior drawer > 10 mm, Harner and Hoher 1998; an ACL-torn Lachman 15-20 mm).
+MAX_TRAVEL_MM = 40.0
+#: Step of the compressive-balance search along the tibial long axis [mm]: the contact force
+#: of the default knee changes by ~100 N per 0.1 mm of overlap, so the bracket stays local.
+AXIAL_STEP_MM = 0.05
+#: Steps of the compressive-balance search before giving up [-] (5 mm either way).
+MAX_AXIAL_STEPS = 100
+#: Brent tolerance of the fallback's one-dimensional solves [mm]; the polish does the rest.
+BRACKET_TOL_MM = 1e-9
 
 
 @dataclass(frozen=True)
@@ -146,9 +168,37 @@ def relax_tibia_translation(
     Raises
     ------
     SolverFailure
-        When the residual stays above :data:`RESIDUAL_FORCE_TOL_N`, or the equilibrium has
-        an end of a bone outline inside the other bone (where contact is not modelled).
+        When neither Levenberg-Marquardt nor the displacement-controlled fallback brings the
+        residual below :data:`RESIDUAL_FORCE_TOL_N`, or the equilibrium has an end of a bone
+        outline inside the other bone (where contact is not modelled).
     """
+    pose, state, net, nfev, message = _levenberg_marquardt(probe, flexion_rad, load, guess_m)
+    if not _converged(net):
+        travelled = _travel_to_balance(probe, flexion_rad, load, guess_m)
+        if travelled is not None:
+            pose, state, net, more, message = _levenberg_marquardt(
+                probe, flexion_rad, load, travelled[0])
+            nfev += travelled[1] + more
+        else:
+            message = f"{message}; no sign change of the anterior-posterior force within " \
+                      f"{MAX_TRAVEL_MM:g} mm of travel"
+    femur_pose = np.asarray(FEMUR_STANDING_POSE, dtype=float)
+    if not _converged(net):
+        raise SolverFailure(_describe(probe, flexion_rad, load, pose, state, net,
+                                      nfev, message))  # fmt: skip
+    if contact_at_outline_end(probe.knee, femur_pose, pose):
+        raise SolverFailure(_describe(probe, flexion_rad, load, pose, state, net, nfev,
+                                      "an outline end lies inside the other bone, where "
+                                      "contact is not modelled"))  # fmt: skip
+    return _equilibrium_state(flexion_rad, load, pose, state, net, int(nfev), axis_m)
+
+
+def _converged(net: NDArray) -> bool:
+    return bool(np.all(np.isfinite(net)) and np.max(np.abs(net)) <= RESIDUAL_FORCE_TOL_N)
+
+
+def _levenberg_marquardt(probe, flexion_rad, load, guess_m):
+    """Levenberg-Marquardt from ``guess_m``: ``(pose, state, net, evaluations, message)``."""
     base = np.asarray(guess_m, dtype=float)
 
     def residual(z):
@@ -158,15 +208,98 @@ def relax_tibia_translation(
                         gtol=1e-15, max_nfev=MAX_EVALUATIONS)  # fmt: skip
     pose = tibia_pose(flexion_rad, base + sol.x * LENGTH_SCALE_M)
     state, net = _net_force(probe, pose, load)
-    femur_pose = np.asarray(FEMUR_STANDING_POSE, dtype=float)
-    if np.max(np.abs(net)) > RESIDUAL_FORCE_TOL_N or not np.all(np.isfinite(net)):
-        raise SolverFailure(_describe(probe, flexion_rad, load, pose, state, net,
-                                      sol.nfev, sol.message))  # fmt: skip
-    if contact_at_outline_end(probe.knee, femur_pose, pose):
-        raise SolverFailure(_describe(probe, flexion_rad, load, pose, state, net, sol.nfev,
-                                      "an outline end lies inside the other bone, where "
-                                      "contact is not modelled"))  # fmt: skip
-    return _equilibrium_state(flexion_rad, load, pose, state, net, int(sol.nfev), axis_m)
+    return pose, state, net, int(sol.nfev), sol.message
+
+
+def _travel_to_balance(probe, flexion_rad, load, guess_m) -> tuple[NDArray, int] | None:
+    """Displacement-controlled search (module docstring) from ``guess_m``.
+
+    Returns the global tibial origin [m] where the anterior-posterior residual vanishes and
+    the residual evaluations used, or None when it does not change sign within
+    :data:`MAX_TRAVEL_MM` (or the compressive balance is not bracketed on the way).
+    """
+    tibia = _TravelledTibia(probe, flexion_rad, load, guess_m)
+    axial_mm = tibia.balanced_axial_mm(0.0, 0.0)
+    if axial_mm is None:
+        return None
+    # The residual pushes the tibia towards its equilibrium: travel that way.
+    direction = 1.0 if tibia.reaction_n(0.0, axial_mm) > 0.0 else -1.0
+    axial_guess = {"mm": axial_mm}
+
+    def reaction(travel_mm: float) -> float:
+        axial = tibia.balanced_axial_mm(travel_mm, axial_guess["mm"])
+        if axial is None:
+            raise _Unbracketed
+        axial_guess["mm"] = axial
+        return tibia.reaction_n(travel_mm, axial)
+
+    try:
+        travel_mm = _march_to_root(reaction, 0.0, direction * TRAVEL_STEP_MM,
+                                   int(MAX_TRAVEL_MM / TRAVEL_STEP_MM))  # fmt: skip
+    except _Unbracketed:
+        return None
+    if travel_mm is None:
+        return None
+    axial_mm = tibia.balanced_axial_mm(travel_mm, axial_guess["mm"])
+    if axial_mm is None:
+        return None
+    return tibia.origin_m(travel_mm, axial_mm), tibia.evaluations
+
+
+class _TravelledTibia:
+    """The tibia moved from a base origin along its own anterior and proximal axes [mm]."""
+
+    def __init__(self, probe, flexion_rad, load, base_m):
+        frame = rotation(-flexion_rad)
+        self.anterior, self.proximal = frame[:, 0], frame[:, 1]
+        self.probe, self.flexion_rad, self.load = probe, flexion_rad, load
+        self.base = np.asarray(base_m, dtype=float)
+        self.evaluations = 0
+
+    def origin_m(self, travel_mm: float, axial_mm: float) -> NDArray:
+        offset = travel_mm * self.anterior + axial_mm * self.proximal
+        return self.base + offset * LENGTH_SCALE_M
+
+    def net_n(self, travel_mm: float, axial_mm: float) -> NDArray:
+        self.evaluations += 1
+        pose = tibia_pose(self.flexion_rad, self.origin_m(travel_mm, axial_mm))
+        return _net_force(self.probe, pose, self.load)[1]
+
+    def reaction_n(self, travel_mm: float, axial_mm: float) -> float:
+        """Residual force along the tibial anterior axis [N]."""
+        return float(self.net_n(travel_mm, axial_mm) @ self.anterior)
+
+    def balanced_axial_mm(self, travel_mm: float, guess_mm: float) -> float | None:
+        """Axial offset [mm] with no net force along the tibia, searched from ``guess_mm``.
+
+        The contact pushes the tibia distally the harder the closer it is to the femur, so
+        a positive (proximal) residual means the balance lies further proximal.
+        """
+
+        def axial_n(e: float) -> float:
+            return float(self.net_n(travel_mm, e) @ self.proximal)
+
+        step = AXIAL_STEP_MM if axial_n(guess_mm) > 0.0 else -AXIAL_STEP_MM
+        return _march_to_root(axial_n, guess_mm, step, MAX_AXIAL_STEPS)
+
+
+def _march_to_root(f, x0: float, step: float, max_steps: int) -> float | None:
+    """Root of ``f`` found by stepping from ``x0`` by ``step`` until ``f`` changes sign, then
+    Brent's method in the last step; None when no sign change comes within ``max_steps``."""
+    x, fx = x0, f(x0)
+    if fx == 0.0:
+        return x
+    for _ in range(max_steps):
+        ahead = x + step
+        f_ahead = f(ahead)
+        if (f_ahead > 0.0) != (fx > 0.0):
+            return brentq(f, min(x, ahead), max(x, ahead), xtol=BRACKET_TOL_MM)
+        x, fx = ahead, f_ahead
+    return None
+
+
+class _Unbracketed(Exception):
+    """The compressive balance of the fallback was lost on its way."""
 
 
 def _equilibrium_state(flexion_rad, load, pose, state, net, nfev, axis_m) -> LoadedTibiaState:

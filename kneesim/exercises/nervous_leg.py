@@ -56,6 +56,10 @@ UNDRIVEN_FREQUENCY_HZ = 1.0
 #: of the free response at the 5-40 Hz excitation; the choice is kneesim's (the thesis does
 #: not state its simulated duration).
 UNDAMPED_WINDOW_PERIODS = 10
+#: Rounding allowance when counting the whole periods in ``max_duration_s`` [periods]: a
+#: duration of exactly k periods in decimal (0.3 s at 20 Hz) is k periods, although the
+#: floating-point quotient may fall just below k (0.3 / 0.05 = 5.999999999999999).
+WHOLE_PERIOD_SLACK = 1e-9
 
 
 def table6_amplitude_m(frequency_hz: float) -> float:
@@ -186,8 +190,8 @@ def _period_budget(settings: NervousLegSettings, undamped: bool) -> tuple[int, i
     """Whole periods of the ramp, and the most periods to integrate: ``max_duration_s``, or
     for an undamped model the ramp and its measuring window (``min_periods`` if more)."""
     ramp_periods = int(np.ceil(settings.ramp_periods))
-    period = 1.0 / settings.frequency_hz
-    max_periods = max(int(np.floor(settings.max_duration_s / period)), ramp_periods + 1)
+    whole = np.floor(settings.max_duration_s * settings.frequency_hz + WHOLE_PERIOD_SLACK)
+    max_periods = max(int(whole), ramp_periods + 1)
     if undamped:
         window = max(ramp_periods + settings.undamped_window_periods, settings.min_periods)
         max_periods = min(max_periods, window)

@@ -46,6 +46,11 @@ INITIAL_PENETRATION_M = 5e-5
 #: Largest flexion step of the fallback continuation [rad]: 1 deg steps converge on the
 #: lenhart2015 knee over 10-90 deg, 5 deg steps did not at 70 deg.
 CONTINUATION_STEP_RAD = np.radians(1.0)
+#: How far a deficient knee's fibres still are from their target strength at each step of
+#: the strength continuation, as a fraction of their missing strength [-]: 1 is the intact
+#: knee, 0 the target. Geometric, because the tibia moves most over a tear's last percent
+#: (the PCL- and ACL-torn default knee: 7 mm over the last 1 %, under 1 mm from 100 to 1 %).
+STRENGTH_CONTINUATION = (0.3, 0.1, 0.03, 0.01, 0.003, 0.0)
 
 
 @dataclass(frozen=True)
@@ -134,7 +139,10 @@ def solve_seated_equilibrium(
     Levenberg-Marquardt steps can leave the region where any fibre or the contact acts, so
     the moments stop depending on the pose), the equilibrium is reached by continuation
     from 90 deg in steps of at most :data:`CONTINUATION_STEP_RAD`, each started from the
-    previous one rolled about the posterior condyle centre.
+    previous one rolled about the posterior condyle centre. A deficient knee whose start
+    does not converge (nothing holds its tibia until a slack fibre engages millimetres
+    away) is reached from the intact knee's equilibrium by weakening its deficient fibres
+    in the steps of :data:`STRENGTH_CONTINUATION`, each started from the previous one.
     """
     femur_pose = np.array([0.0, 0.0, FEMUR_HORIZONTAL_RAD])
     probe = StaticProbe(knee, strengths)
@@ -145,6 +153,8 @@ def solve_seated_equilibrium(
         return _solve_from(probe, femur_pose, flexion_rad,
                            initial_tibia_pose(knee, femur_pose, flexion_rad))  # fmt: skip
     except SolverFailure:
+        if np.any(np.asarray(strengths) < 1.0):
+            return _weakened_in_steps(knee, np.asarray(strengths, dtype=float), flexion_rad)
         if abs(flexion_rad - np.pi / 2) < CONTINUATION_STEP_RAD:
             raise
     steps = int(np.ceil(abs(flexion_rad - np.pi / 2) / CONTINUATION_STEP_RAD))
@@ -153,6 +163,16 @@ def solve_seated_equilibrium(
     for flexion in np.linspace(np.pi / 2, flexion_rad, steps + 1)[1:]:
         eq = _solve_from(probe, femur_pose, float(flexion),
                          roll_tibia(eq.tibia_pose, axis, float(flexion) - eq.flexion_rad))
+    return eq
+
+
+def _weakened_in_steps(knee: KneeModel, strengths: np.ndarray,
+                       flexion_rad: float) -> SeatedEquilibrium:  # fmt: skip
+    """The deficient knee's equilibrium by strength continuation from the intact knee's."""
+    eq = solve_seated_equilibrium(knee, np.ones_like(strengths), flexion_rad)
+    for remaining in STRENGTH_CONTINUATION:
+        eq = solve_seated_equilibrium(knee, strengths + remaining * (1.0 - strengths),
+                                      flexion_rad, guess=eq.tibia_pose)  # fmt: skip
     return eq
 
 

@@ -17,7 +17,8 @@ name (every worker holds all of them; a task names its own, see
   kernels once (:func:`kneesim.study.worker.init_worker`), not per case.
 * :class:`DaskExecutor`: an existing cluster (``scheduler="tcp://host:port"``; with
   dask-jobqueue that can be SLURM or PBS) or, without an address, a ``LocalCluster`` of
-  single-threaded worker processes bound to 127.0.0.1 with no dashboard. The knee is
+  single-threaded worker processes bound to 127.0.0.1, its scheduler's HTTP server on a
+  free loopback port. The knee is
   scattered to every worker once, and every worker loads the kernels once before the first
   task (``client.run``). Dask is an optional extra: ``pip install kneesim[dask]``.
 
@@ -66,6 +67,10 @@ LOOPBACK = "127.0.0.1"
 DASK_CONNECT_TIMEOUT_S = 15
 #: Log level of a local Dask cluster's own messages (its INFO lines would drown progress).
 DASK_LOG_LEVEL = logging.ERROR
+#: Where a local cluster's scheduler serves HTTP: a free port the system picks. With no
+#: address the scheduler still serves on Dask's default 8787 and, when two local clusters
+#: run at once (two sweeps, two test processes), the second warns that it is taken.
+LOCAL_DASHBOARD_ADDRESS = "127.0.0.1:0"
 #: Retry budget after a local worker process died: runs of one task (the first included),
 #: and restarts of the pool per sweep.
 MAX_TASK_ATTEMPTS = 3
@@ -301,7 +306,7 @@ class DaskExecutor(_FutureExecutor):
         else:
             self._cluster = LocalCluster(
                 n_workers=workers, threads_per_worker=1, processes=True, host=LOOPBACK,
-                dashboard_address=None, silence_logs=DASK_LOG_LEVEL,
+                dashboard_address=LOCAL_DASHBOARD_ADDRESS, silence_logs=DASK_LOG_LEVEL,
             )  # fmt: skip
             self._client = Client(self._cluster, timeout=DASK_CONNECT_TIMEOUT_S)
             self.description = f"Dask local cluster, {workers} workers on {LOOPBACK}"

@@ -119,16 +119,14 @@ def _run_interruptible(run: Callable[[], T], output: Path) -> T:
         hit.set()
         raise KeyboardInterrupt
 
-    previous_hook = sys.unraisablehook
-
-    def on_unraisable(unraisable) -> None:
-        if not (hit.is_set() and isinstance(unraisable.exc_value, KeyboardInterrupt)):
-            previous_hook(unraisable)
+    def requested_interrupt(unraisable) -> bool:
+        return hit.is_set() and isinstance(unraisable.exc_value, KeyboardInterrupt)
 
     in_main = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGINT, on_sigint) if in_main else None
     if in_main:
-        sys.unraisablehook = on_unraisable
+        _UNRAISABLE_HANDLERS.append(requested_interrupt)
+        _install_unraisable_hook()
     try:
         return run()
     except (KeyboardInterrupt, SystemError) as exc:
@@ -137,7 +135,7 @@ def _run_interruptible(run: Callable[[], T], output: Path) -> T:
     finally:
         if in_main:
             signal.signal(signal.SIGINT, previous)
-            sys.unraisablehook = previous_hook
+            _UNRAISABLE_HANDLERS.remove(requested_interrupt)
     hit.clear()
     raise Interrupted(output, mark_interrupted(output))
 
@@ -222,20 +220,36 @@ _FIRED: dict[type, _Watchdog] = {}
 _FIRED_LOCK = threading.Lock()
 
 
-def _on_unraisable(unraisable) -> None:
-    """``sys.unraisablehook``: a watchdog's exception that landed in a finaliser or weakref
-    callback, where Python cannot propagate it (it would print an "Exception ignored"
-    traceback and the run would go on), is raised again in its thread; anything else goes
-    to the hook that was installed before."""
+def _redeliver_watchdog(unraisable) -> bool:
+    """A watchdog's exception that landed in a finaliser or weakref callback, where Python
+    cannot propagate it (it would print an "Exception ignored" traceback and the run would
+    go on), is raised again in its thread; True if ``unraisable`` was one."""
     with _FIRED_LOCK:
         dog = _FIRED.get(type(unraisable.exc_value))
     if dog is None:
-        _on_unraisable.previous(unraisable)
-        return
+        return False
     dog.deliver_later()
+    return True
+
+
+#: What kneesim does with an exception Python could not propagate (``sys.unraisablehook``):
+#: each handler returns True if it took the exception; the newest is asked first. The
+#: watchdog's is permanent, a run's Ctrl-C handler lasts the run.
+_UNRAISABLE_HANDLERS: list[Callable[[object], bool]] = [_redeliver_watchdog]
+
+
+def _on_unraisable(unraisable) -> None:
+    """kneesim's one ``sys.unraisablehook``: the handlers of :data:`_UNRAISABLE_HANDLERS`,
+    then the hook that was installed before kneesim's (never kneesim's own, so that nested
+    runs and watchdogs cannot chain the hook to itself)."""
+    for handler in reversed(list(_UNRAISABLE_HANDLERS)):
+        if handler(unraisable):
+            return
+    _on_unraisable.previous(unraisable)
 
 
 def _install_unraisable_hook() -> None:
+    """Put :func:`_on_unraisable` in place (again, if something replaced it since)."""
     with _FIRED_LOCK:
         if sys.unraisablehook is not _on_unraisable:
             _on_unraisable.previous = sys.unraisablehook

@@ -1,7 +1,7 @@
 # Sensitivity of the nervous-leg response to the uncertain default knee, and the data the
 # diagnosis is built from (docs/diagnosis.md). Each sampled knee runs every condition at
-# four frequencies that reach the femur's mode (about 87 Hz intact, linearised); viscoelastic
-# ligaments. About 25 s of compute per knee.
+# four frequencies that reach the femur's mode (about 79 Hz intact, linearised); viscoelastic
+# ligaments. About 5 s of compute per knee.
 exercise: nervous_leg
 description: uncertain default knee, intact and four deficiencies, 20-80 Hz
 knee:

@@ -22,7 +22,7 @@ body:
   # height). Mass: CALIBRATED so that the static ankle reaction of the seated equilibrium is
   # 78.5 N (target C1, Granados 2015 section 5.4); see docs/calibration.md.
   height_m: 1.75
-  mass_kg: 75.5
+  mass_kg: 76.5
 
 segments:
   # Winter, Biomechanics and Motor Control of Human Movement (4th ed., 2009), Table 4.1
@@ -65,8 +65,13 @@ ligaments:
   # allowance), against the physiological targets (docs/calibration.md): ACLant -0.1117 ->
   # -0.0817 (P2 near-isometry, P3 rollback), ACLpos -0.0300 -> -0.0600 (P2: slack in
   # flexion), PCLant -0.0200 -> -0.0500 and PCLpos -0.0940 -> -0.0640 (P2: PCLpos the
-  # tighter in extension), MCLoblq 0.0298 -> -0.0002 (P1, P2 force cap, P4b). Every other
-  # value of a row is the mapping's.
+  # tighter in extension). CALIBRATED insertion: MCLoblq's femoral end, 6.0 mm from the
+  # projected lenhart2015 MCLp strands' mean (-0.02748, 0.01828) towards the posterior
+  # oblique ligament's origin by the adductor tubercle after LaPrade et al. 2007 (J Bone
+  # Joint Surg Am 89:2000; (-0.0289, 0.0404) in this frame, 22.1 mm away), against P2 (force
+  # cap: the fibre slackens in flexion, as the posterior oblique ligament does) and P4b (the
+  # PCL the primary restraint of the 90 deg drawer, the fibre the secondary one of the
+  # PCL-torn knee). Every other value of a row is the mapping's.
   fibres:
     ACLant:   {femur_m: [-0.02113, 0.02872], tibia_m: [-0.00538, 0.00538], stiffness_n: 4920, reference_strain: -0.0817, bundle: ACLam}
     ACLpos:   {femur_m: [-0.02340, 0.02419], tibia_m: [-0.00888, 0.00512], stiffness_n: 4920, reference_strain: -0.0600, bundle: ACLpl}
@@ -75,7 +80,7 @@ ligaments:
     LCL:      {femur_m: [-0.02230, 0.03118], tibia_m: [-0.03402, -0.02420], stiffness_n: 2400, reference_strain: 0.0600, bundle: LCL}
     MCLant:   {femur_m: [-0.01897, 0.03871], tibia_m: [-0.01105, -0.03839], stiffness_n: 3000, reference_strain: 0.0388, bundle: MCLs}
     MCLdeep:  {femur_m: [-0.02013, 0.02825], tibia_m: [-0.01858, -0.00580], stiffness_n: 2500, reference_strain: 0.0160, bundle: MCLd}
-    MCLoblq:  {femur_m: [-0.02748, 0.01828], tibia_m: [-0.03623, -0.00956], stiffness_n: 2500, reference_strain: -0.0002, bundle: MCLp}
+    MCLoblq:  {femur_m: [-0.027864, 0.024268], tibia_m: [-0.03623, -0.00956], stiffness_n: 2500, reference_strain: 0.0298, bundle: MCLp}
     PSCAPmed: {femur_m: [-0.03076, 0.04341], tibia_m: [-0.03988, -0.00728], stiffness_n: 2000, reference_strain: -0.0233, bundle: pCAP}
     PSCAPlat: {femur_m: [-0.03095, 0.04309], tibia_m: [-0.03900, -0.00856], stiffness_n: 2000, reference_strain: -0.0265, bundle: pCAP}
 
