@@ -671,3 +671,21 @@ def test_an_outline_end_inside_the_other_body_is_skipped():
     assert overlap(PREPARED["circle"], [0.0, 0.0, 0.0], short, [0.0, 1e-3, 0.0]) == []
     # One end inside: the lens is open on one side, so it is skipped too.
     assert overlap(PREPARED["circle"], [0.0, 0.0, 0.0], short, [0.004, 1e-3, 0.0]) == []
+
+
+def test_an_outline_is_prepared_once_and_shared_read_only():
+    """Every assembled model needs its outlines prepared (~60 ms each): the same outline
+    (coefficients, side, resolution) gives the same read-only arrays without recomputing."""
+    from kneesim.forces.contact import _prepared
+
+    curve = BoneCurve("probe", np.array([0.0, 0.03, 0.0]), np.array([0.01, 0.0, -0.02]), 1)
+    first = prepare_contact_curve(curve)
+    misses = _prepared.cache_info().misses
+    again = prepare_contact_curve(BoneCurve("probe", curve.x_coefficients.copy(),
+                                            curve.y_coefficients.copy(), 1))  # fmt: skip
+    assert again is first and _prepared.cache_info().misses == misses
+    assert not first.vertex_xy.flags.writeable
+    shifted = prepare_contact_curve(BoneCurve("probe", curve.x_coefficients + [1e-3, 0, 0],
+                                              curve.y_coefficients, 1))  # fmt: skip
+    assert shifted is not first
+    np.testing.assert_allclose(shifted.vertex_xy[:, 0], first.vertex_xy[:, 0] + 1e-3, atol=1e-15)

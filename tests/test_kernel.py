@@ -2,6 +2,8 @@
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
 from kneesim.forces.ligament import elastic_fibre_energy_array
@@ -111,3 +113,17 @@ def test_initial_state_uses_named_coordinates(knee):
     assert model.layout.names == ("tibia.theta",)
     y = initial_state(model, {"femur": np.zeros(3), "tibia": np.array([0.0, 0.0, 0.3])})
     assert model.layout.position(y, "tibia.theta") == 0.3
+
+
+@settings(deadline=None)  # the first example loads the compiled excitation
+@given(t=st.lists(st.floats(0.0, 2.0), min_size=1, max_size=20),
+       frequency=st.floats(1.0, 80.0),
+       ramp=st.one_of(st.just(0.0), st.floats(1e-3, 0.5)))  # a ramp of periods [s]; fmt: skip
+def test_vectorised_excitation_is_the_compiled_one(t, frequency, ramp):
+    """The ankle path written to a result equals the drive the equations of motion use."""
+    from kneesim.model.kernel import excitation, excitation_displacement
+
+    omega = 2 * np.pi * frequency
+    expected = [excitation(tk, omega, ramp)[0] for tk in t]
+    np.testing.assert_allclose(excitation_displacement(np.array(t), omega, ramp), expected,
+                               rtol=0.0, atol=1e-15)  # fmt: skip

@@ -37,7 +37,7 @@ from kneesim.output.sweep_tables import (
     columns_table,
     create_columns,
     write_columns,
-    write_row,
+    write_rows,
 )
 from kneesim.study import schema
 from kneesim.study.schema import sweep_from_mapping
@@ -105,8 +105,8 @@ class GainFile:
     def write_cases(self, records):
         with atomic_h5(self.path, "a") as f:
             for r in records:
-                write_row(f["runs"], r.index, COLUMNS if r.result is not None
-                          else RECORD_COLUMNS_FIRST, r)  # fmt: skip
+                write_rows(f["runs"], COLUMNS if r.result is not None else RECORD_COLUMNS_FIRST,
+                           [(r.index, r)])  # fmt: skip
                 f["cases"].create_group(self.cases.case_ids[r.index])
 
     def finish(self, status, wall_time_s):

@@ -26,6 +26,7 @@ import kneesim
 from kneesim.cli import app
 from kneesim.errors import KneesimUserError
 from kneesim.output.quasistatic_sweep_results import PASSIVE_FLEXION_SWEEP_GROUP
+from kneesim.study import engine
 from kneesim.study.grid import build_grid, swept_units
 from kneesim.study.hashing import condition_hash, knee_fingerprint
 from kneesim.study.schema import (
@@ -371,7 +372,9 @@ class _StopAfter:
             raise KeyboardInterrupt
 
 
-def test_an_interrupted_parameter_sweep_resumes_by_hash(tmp_path):
+def test_an_interrupted_parameter_sweep_resumes_by_hash(tmp_path, monkeypatch):
+    # every finished case written as it returns, so the third report is the third case
+    monkeypatch.setattr(engine, "WRITE_INTERVAL_S", 0.0)
     path = tmp_path / "pf.yaml"
     path.write_text(PASSIVE_FLEXION.format(output=tmp_path / "pf.h5", extra=""))
     base, _ = load_sweep_scenario(path)

@@ -17,10 +17,12 @@ from kneesim.output.sweep_results import read_sweep
 from kneesim.study.schema import load_sweep_scenario
 from kneesim.study.sweep import ExecutionSettings, run_sweep
 
+#: Cases of about half a second each: the sweep writes its finished cases within a second
+#: (kneesim.study.engine.WRITE_INTERVAL_S), so the kill must come before the last is done.
 SCENARIO = """\
 exercise: nervous_leg
 excitation: {frequencies_hz: [25, 30, 35, 40]}
-steady_state: {min_periods: 30, max_duration_s: 0.6, samples_per_period: 40}
+steady_state: {min_periods: 120, max_duration_s: 4.8, samples_per_period: 40}
 sweep:
   conditions: [{deficiencies: {ACL: 0.05}}]
   models: [viscoelastic]

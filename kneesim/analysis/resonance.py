@@ -23,7 +23,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.signal import find_peaks
 
 #: Refinement method reported with every peak.
 METHOD = "quadratic interpolation through the peak sample and its two neighbours"
@@ -125,6 +124,10 @@ def find_resonances(
     peaks: list[Peak] = []
     if len(f) < 2:
         return peaks
+    # Imported here, not at the top: scipy.signal takes about 1.2 s to import (it loads
+    # scipy.stats), and every worker process imports this module without finding a peak.
+    from scipy.signal import find_peaks
+
     indices, props = find_peaks(r, prominence=min_prominence)
     for k, prominence in zip(indices, props["prominences"], strict=True):
         fv, rv = quadratic_vertex(f[k - 1 : k + 2], r[k - 1 : k + 2])

@@ -27,7 +27,7 @@ from kneesim.exercises.nervous_leg_sweep import FrequencyResponseSweep
 from kneesim.exercises.seated import SeatedEquilibrium, seated_start
 from kneesim.model.assemble import AssembledModel, Pinned, assemble, initial_state
 from kneesim.model.integrate import SolverOptions, integrate
-from kneesim.model.kernel import excitation
+from kneesim.model.kernel import excitation_displacement
 from kneesim.model.knee import KneeModel
 from kneesim.model.record import record_details, record_poses
 from kneesim.output.plots import (
@@ -204,7 +204,7 @@ def _ankle_path(model: AssembledModel, settings: NervousLegSettings,
     period = 1.0 / settings.frequency_hz
     omega = 2 * np.pi * settings.frequency_hz
     ankle_base = model.data.pin_base[model.body_names.index("tibia")]
-    s = np.array([excitation(tk, omega, settings.ramp_periods * period)[0] for tk in time_s])
+    s = excitation_displacement(time_s, omega, settings.ramp_periods * period)
     return np.stack([np.full_like(s, ankle_base[0]), ankle_base[1] + settings.amplitude_m * s],
                     1)  # fmt: skip
 

@@ -3,7 +3,8 @@
 The engine is the same for every exercise: it resolves the grid (swept parameter points x
 ligament conditions x ligament models x the points of the exercise's axis), hashes every
 case, reuses the finished cases of an earlier file by hash (``--resume``), fans the cases
-out to the executor, writes each as it finishes (atomically) and prints a summary table.
+out to the executor, writes the finished cases (atomically, within a second) and prints a
+summary table.
 What differs between exercises is supplied by the exercise's ``sweep`` attribute, a
 :class:`SweepPlugin`:
 

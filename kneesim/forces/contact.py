@@ -81,6 +81,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass, fields
 from fractions import Fraction
+from functools import lru_cache
 from math import comb
 from typing import NamedTuple
 
@@ -388,6 +389,11 @@ def _read_only(array: ArrayLike) -> NDArray[np.float64]:
 def prepare_contact_curve(curve: BoneCurve, n_coarse: int = DEFAULT_N_COARSE) -> ContactCurve:
     """Precompute the kernel arrays of one outline (once per curve, not per call).
 
+    The exact Taylor expansions and the bounding circles take ~60 ms per outline, and every
+    assembled model needs its outlines (every case of a sweep assembles one), so the result
+    is kept per outline (its coefficients, side and ``n_coarse``: the same outline gives the
+    same, read-only arrays) for the :data:`PREPARED_CURVES_KEPT` most recent outlines.
+
     Parameters
     ----------
     curve : BoneCurve
@@ -402,8 +408,21 @@ def prepare_contact_curve(curve: BoneCurve, n_coarse: int = DEFAULT_N_COARSE) ->
     """
     if n_coarse < MIN_N_COARSE:
         raise ValueError(f"n_coarse must be at least {MIN_N_COARSE}, got {n_coarse}")
-    x_coefficients = _padded_coefficients(curve.x_coefficients)
-    y_coefficients = _padded_coefficients(curve.y_coefficients)
+    x = np.ascontiguousarray(curve.x_coefficients, dtype=np.float64)
+    y = np.ascontiguousarray(curve.y_coefficients, dtype=np.float64)
+    return _prepared(curve.name, x.tobytes(), y.tobytes(), int(curve.material_side), n_coarse)
+
+
+#: Prepared outlines kept (:func:`prepare_contact_curve`): a sensitivity study's worker meets
+#: two to eight outlines per sampled knee; each is ~13 kB of arrays.
+PREPARED_CURVES_KEPT = 256
+
+
+@lru_cache(maxsize=PREPARED_CURVES_KEPT)
+def _prepared(name: str, x_bytes: bytes, y_bytes: bytes, material_side: int,
+              n_coarse: int) -> ContactCurve:  # fmt: skip
+    x_coefficients = _padded_coefficients(np.frombuffer(x_bytes))
+    y_coefficients = _padded_coefficients(np.frombuffer(y_bytes))
     bounds = _chunk_bounds(n_coarse)
     vertex_u = np.linspace(0.0, 1.0, n_coarse)
     taylor_u0 = np.array([0.5 * (vertex_u[lo] + vertex_u[hi]) for lo, hi in bounds])
@@ -419,8 +438,8 @@ def prepare_contact_curve(curve: BoneCurve, n_coarse: int = DEFAULT_N_COARSE) ->
     ]
     chunks = [_bounding_circle(evaluate, vertex_u[lo], vertex_u[hi], hi - lo) for lo, hi in bounds]
     return ContactCurve(
-        name=curve.name,
-        material_side=float(curve.material_side),
+        name=name,
+        material_side=float(material_side),
         vertex_u=_read_only(vertex_u),
         vertex_xy=_read_only(vertex_xy),
         vertex_tangent=_read_only(vertex_tangent),

@@ -162,6 +162,18 @@ def excitation(t, omega, ramp):
     return s, ds, dds
 
 
+def excitation_displacement(t: np.ndarray, omega: float, ramp: float) -> np.ndarray:
+    """``s(t)`` of :func:`excitation` at many times at once (numpy), for output: the same
+    operations in the same order, so the same values."""
+    t = np.asarray(t, dtype=float)
+    e = np.ones_like(t)
+    if ramp > 0.0:
+        rising = t < ramp
+        x = t[rising] / ramp
+        e[rising] = x * x * x * (10.0 - 15.0 * x + 6.0 * x * x)
+    return e * np.sin(omega * t)
+
+
 @numba.njit(cache=True, inline="always")
 def smooth_ramp(t, ramp):
     """``e(t) = 10x^3 - 15x^4 + 6x^5``, ``x = t / ramp``, 1 after ``ramp`` (C2) [-]."""

@@ -67,7 +67,7 @@ from kneesim.output.sweep_tables import (
     SweepFindings,
     create_columns,
     write_columns,
-    write_row,
+    write_rows,
 )
 
 #: The run-table columns every layout fills from the worker's record.
@@ -194,9 +194,9 @@ class CaseSweepFile:
                 if record.result is not None:
                     layout.write_case(case, record.result)
                 case.attrs["status"], case.attrs["message"] = record.status, record.message
-                write_row(g["runs"], record.index, RECORD_COLUMNS, record)
-                if record.result is not None:
-                    write_row(g["runs"], record.index, layout.run_columns, record.result)
+            write_rows(g["runs"], RECORD_COLUMNS, [(r.index, r) for r in records])
+            write_rows(g["runs"], layout.run_columns,
+                       [(r.index, r.result) for r in records if r.result is not None])
 
     def finish(self, status: str, wall_time_s: float) -> SweepFindings:
         """The grid arrays from the finished cases, the final status; the summary table."""

@@ -17,7 +17,7 @@ provenance; text datasets ``scenario`` (resolved sweep YAML) and ``parameters``)
 ``/cases/<case_id>``: per-case summary attributes (as in single-run files),
     ``period_amplitude`` [m], ``peak_fibre_force`` [N]; with ``--save-histories`` a link
     ``history`` to ``<file stem>.histories/<case hash>.h5`` (written atomically on its own,
-    so the main file stays small and cheap to rewrite after every case).
+    so the main file stays small and cheap to rewrite as cases finish).
 ``/conditions/<kk>``: label, deficiencies, hash, status; ``equilibrium`` (as in single runs).
 ``/analysis/resonance``: every peak, ``peaks_frequency``, ``peaks_height``,
     ``peaks_grid_frequency``, ``peaks_grid_height``, ``peaks_prominence``, ``peaks_at_edge``
@@ -93,7 +93,7 @@ from kneesim.output.sweep_tables import (
     attribute,
     create_columns,
     write_columns,
-    write_row,
+    write_rows,
 )
 
 if TYPE_CHECKING:  # what a condition stage gives; the exercises sit above this module
@@ -289,8 +289,7 @@ def create_sweep_file(path: Path, layout: SweepLayout, header: dict,
         f.create_group("cases")
         if reused:
             rows = previous.copy(f, [(layout.case_ids[i], row) for i, row in reused])
-            for i in rows:
-                _place_case(f, layout, i, True)
+            _place_cases(f, layout, list(rows), True)
         _update_counts(f)
 
 
@@ -387,8 +386,10 @@ def write_cases(path: Path, layout: SweepLayout, records: list[CaseRecord],
         if r.histories is not None:
             _write_history(history_path(path, r.hash), r.histories)
     with atomic_h5(path, mode="a") as f:
+        write_rows(f["runs"], RUN_COLUMNS, [(r.index, r) for r in records])
         for r in records:
-            _write_case(f, layout, r, reused, history_path(path, r.hash))
+            _write_case(f, layout, r, history_path(path, r.hash))
+        _place_cases(f, layout, [r.index for r in records], reused)
         _update_counts(f)
 
 
@@ -403,28 +404,40 @@ def _write_history(target: Path, histories: dict[str, np.ndarray]) -> None:
         ))  # fmt: skip
 
 
-def _place_case(f: h5py.File, layout: SweepLayout, i: int, reused: bool) -> None:
-    """Put run-table row ``i`` on the grid arrays and stamp its case group with the grid's
-    coordinates (a fresh case and one copied by ``--resume`` alike)."""
-    at = layout.case_index(i)
+def _place_cases(f: h5py.File, layout: SweepLayout, rows: list[int], reused: bool) -> None:
+    """Put run-table rows ``rows`` on the grid arrays and stamp their case groups with the
+    grid's coordinates (fresh cases and ones copied by ``--resume`` alike). Each column and
+    grid array is read and written once for the whole batch."""
+    if not rows:
+        return
     runs = f["runs"]
-    runs["reused"][i] = int(reused)
+    reused_column = runs["reused"][...]
+    reused_column[rows] = int(reused)
+    runs["reused"][...] = reused_column
+    at = tuple(np.array([layout.case_index(i)[d] for i in rows])
+               for d in range(len(layout.full_shape)))  # fmt: skip
     for name, _, _ in GRID_VARIABLES:
-        f[name][at] = runs[name][i]
-    f["steady_state_reached"][at] = int(runs["steady_state_reached"][i])
-    f["status"][at] = STATUS_CODES[runs["status"].asstr()[i]]
-    c, m, _ = (int(x) for x in layout.case_grid_index[i])
-    g = f["cases"][layout.case_ids[i]]
-    g.attrs.update(condition=layout.conditions[c], model=layout.models[m], reused=reused)
-    if layout.parameters:
-        g.attrs["parameters"] = point_label(layout.parameters, layout.point_of_case(i))
+        grid = f[name][...]
+        grid[at] = runs[name][...][rows]
+        f[name][...] = grid
+    steady = f["steady_state_reached"][...]
+    steady[at] = runs["steady_state_reached"][...][rows].astype(int)
+    f["steady_state_reached"][...] = steady
+    status = f["status"][...]
+    labels = runs["status"].asstr()[...]
+    status[at] = [STATUS_CODES[labels[i]] for i in rows]
+    f["status"][...] = status
+    for i in rows:
+        c, m, _ = (int(x) for x in layout.case_grid_index[i])
+        g = f["cases"][layout.case_ids[i]]
+        g.attrs.update(condition=layout.conditions[c], model=layout.models[m], reused=reused)
+        if layout.parameters:
+            g.attrs["parameters"] = point_label(layout.parameters, layout.point_of_case(i))
 
 
-def _write_case(f: h5py.File, layout: SweepLayout, r: CaseRecord, reused: bool,
-                history: Path) -> None:  # fmt: skip
-    i = r.index
-    write_row(f["runs"], i, RUN_COLUMNS, r)
-    case_id = layout.case_ids[i]
+def _write_case(f: h5py.File, layout: SweepLayout, r: CaseRecord, history: Path) -> None:
+    """The case's own group (its run-table row and grid place are written per batch)."""
+    case_id = layout.case_ids[r.index]
     if case_id in f["cases"]:
         del f["cases"][case_id]
     g = f["cases"].create_group(case_id)
@@ -440,7 +453,6 @@ def _write_case(f: h5py.File, layout: SweepLayout, r: CaseRecord, reused: bool,
         "solver_n_accepted": r.n_accepted, "solver_n_rejected": r.n_rejected,
         "solver_wall_time_s": r.wall_time_s, "worker": r.worker,
     })  # fmt: skip
-    _place_case(f, layout, i, reused)
     write_scale(g, "period", np.arange(len(r.period_amplitudes_m), dtype=np.int64), "1",
                 "period number after the excitation ramp")  # fmt: skip
     write_dims(g, "period_amplitude", r.period_amplitudes_m, "m", ("period",),

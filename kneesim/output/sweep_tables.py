@@ -98,11 +98,26 @@ REUSED_COLUMN = RunColumn("reused", "1", False, "taken from --resume", attribute
                           flag=True)
 
 
-def write_row(runs: h5py.Group, row: int, columns: Iterable[RunColumn], record) -> None:
-    """Fill row ``row`` of ``columns`` from ``record``."""
+def write_rows(runs: h5py.Group, columns: Iterable[RunColumn], rows: list[tuple[int, object]]
+               ) -> None:  # fmt: skip
+    """Fill the rows of ``columns`` from ``(row, record)`` pairs, one write per column.
+
+    h5py's cost is per call (about half a millisecond for a dataset write, whatever it
+    holds), so a batch of finished cases costs what one case costs.
+    """
+    rows = sorted(rows, key=lambda pair: pair[0])
+    if not rows:
+        return
+    index = [row for row, _ in rows]
     for column in columns:
-        value = column.get(record)
-        runs[column.name][row] = int(value) if column.flag else value
+        dataset = runs[column.name]
+        values = [column.get(record) for _, record in rows]
+        if column.flag:
+            dataset[index] = np.array([int(v) for v in values], dtype=dataset.dtype)
+        elif h5py.check_string_dtype(dataset.dtype) is not None:
+            dataset[index] = np.array(values, dtype=object)
+        else:
+            dataset[index] = np.asarray(values, dtype=dataset.dtype)
 
 
 def columns_table(columns: Iterable[RunColumn]) -> str:

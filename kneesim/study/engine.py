@@ -13,7 +13,10 @@ Flow (no maths, no printing; a reporter displays progress):
 4. submit every condition's stage (if the exercise has one: the nervous leg's seated
    equilibrium and modes) and every case that needs none; as a stage finishes, store it and
    submit its condition's cases, or record them failed with its message;
-5. write every finished case as it arrives (cases arriving together share one write);
+5. write the finished cases in one atomic update at most :data:`WRITE_INTERVAL_S` after
+   they finish (and at once when nothing else is pending, or when the run is stopped), so
+   a file on disk never holds a partly written case and a busy sweep does not spend its
+   time rewriting its file;
 6. finish the file (the plug-in's analysis, e.g. resonance peaks and modes; the final
    status) and return the summary with the plug-in's summary table.
 
@@ -44,6 +47,13 @@ from kneesim.study.worker import (
     StageRecord,
     StageTask,
 )
+
+#: Longest a finished case waits to be written [s]. Each write is an atomic update of the
+#: whole file (a copy, then h5py's ~0.3 ms per dataset or attribute written): writing the
+#: cases as they arrived, a value per h5py call, took 10.6 s of the 192-case thesis grid's
+#: 17.7 s in the writing process, competing with the workers for the cores. A killed sweep
+#: loses at most this much finished work.
+WRITE_INTERVAL_S = 1.0
 
 
 def case_label(grid: SweepGrid, spec: CaseSpec) -> str:
@@ -142,12 +152,21 @@ class _Run:
                                         self.failed)  # fmt: skip
 
     def loop(self) -> None:
-        while self.executor.pending:
-            batch: list[ExerciseRecord] = []
-            for record in self.executor.wait(POLL_INTERVAL_S):
-                record.deliver(self, batch)
-            self.cases_done(batch)
-            self.reporter.tick(len(self.done), self.failed)
+        """Collect finished work until nothing is pending; write it (module docstring, 5)."""
+        batch: list[ExerciseRecord] = []
+        written = time.perf_counter()
+        try:
+            while self.executor.pending:
+                for record in self.executor.wait(POLL_INTERVAL_S):
+                    record.deliver(self, batch)
+                due = time.perf_counter() - written >= WRITE_INTERVAL_S
+                if batch and (due or not self.executor.pending):
+                    finished, batch = batch, []
+                    self.cases_done(finished)
+                    written = time.perf_counter()
+                self.reporter.tick(len(self.done), self.failed)
+        finally:
+            self.cases_done(batch)  # what finished before an interrupt or an error
 
 
 def run_engine(scenario: SweepScenario, source: Path | str, output: Path | None,

@@ -33,7 +33,11 @@ from kneesim.model.assemble import BODY_ORDER, Fixed, assemble
 from kneesim.model.integrate import INTEGRATORS, SolverOptions, integrate
 from kneesim.model.knee import KneeModel
 from kneesim.model.record import record_details
-from kneesim.study.interrupts import TimeLimitExceeded, time_limit, time_limit_message
+from kneesim.study.interrupts import (
+    stopped_by_watchdog,
+    time_limit,
+    time_limit_message,
+)
 
 STATUS_OK, STATUS_FAILED = "ok", "failed"
 
@@ -210,8 +214,11 @@ def run_task_limited(knee: Knees, task: SweepTask, limit_s: float | None):
     try:
         with time_limit(limit_s):
             return task.run(knee)
-    except TimeLimitExceeded:
-        pass
+    except BaseException as exc:
+        # the watchdog's exception, or numba's SystemError around it when it landed while
+        # a compiled function was returning
+        if not stopped_by_watchdog(exc):
+            raise
     elapsed = time.perf_counter() - start
     record = task.failed(f"{time_limit_message(float(limit_s))}; ran {elapsed:.1f} s")
     record.wall_time_s = elapsed
@@ -248,6 +255,8 @@ def run_exercise_case(knee: KneeModel, task: ExerciseTask) -> ExerciseRecord:
                                             task.stage, task.histories)  # fmt: skip
         record = ExerciseRecord(task.hash, outcome.status, outcome.message, outcome.result)
     except Exception as exc:  # noqa: BLE001 - isolation: recorded, the sweep goes on
+        if stopped_by_watchdog(exc):  # numba's SystemError around the time limit
+            raise
         record = ExerciseRecord(task.hash, STATUS_FAILED, f"{type(exc).__name__}: {exc}")
     record.wall_time_s = time.perf_counter() - start
     record.worker = worker_name()
@@ -264,6 +273,8 @@ def run_stage(knee: KneeModel, task: StageTask) -> StageRecord:
                                            task.settings)  # fmt: skip
         record = StageRecord(task.hash, outcome.status, outcome.message, outcome.result)
     except Exception as exc:  # noqa: BLE001 - isolation: recorded, the sweep goes on
+        if stopped_by_watchdog(exc):  # numba's SystemError around the time limit
+            raise
         record = StageRecord(task.hash, STATUS_FAILED, f"{type(exc).__name__}: {exc}")
     record.wall_time_s = time.perf_counter() - start
     record.condition_index = task.condition_index
