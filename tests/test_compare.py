@@ -31,6 +31,7 @@ from kneesim.study.schema import load_sweep_scenario
 from kneesim.study.sweep import ExecutionSettings, run_sweep
 
 DATA = Path(__file__).resolve().parent / "data"
+ROOT = DATA.parents[1]
 GOLDEN = DATA / "golden_sweep.h5"
 GOLDEN_SCENARIO = DATA / "golden_sweep.yaml"
 REGRESSION_RTOL, REGRESSION_ATOL = "1e-3", "1e-4"
@@ -42,10 +43,24 @@ def _copy(tmp_path: Path, name: str = "copy.h5") -> Path:
     return target
 
 
+def without_machine_paths(path: Path) -> None:
+    """Write the stored scenario's paths relative to the repository: the resolved output
+    path is this machine's, and the golden file is shipped."""
+    with h5py.File(path, "r+") as f:
+        text = f["scenario"].asstr()[()]
+        f["scenario"][()] = text.replace(f"{ROOT}/", "")
+
+
+def test_the_golden_file_names_no_path_of_this_machine():
+    with h5py.File(GOLDEN, "r") as f:
+        assert str(ROOT) not in f["scenario"].asstr()[()]
+
+
 def test_golden_sweep_regression(tmp_path):
     sc, _ = load_sweep_scenario(GOLDEN_SCENARIO)
     if os.environ.get("KNEESIM_REGENERATE_GOLDEN"):
         run_sweep(sc, GOLDEN_SCENARIO, GOLDEN, execution=ExecutionSettings(workers=1))
+        without_machine_paths(GOLDEN)
         pytest.skip(f"regenerated {GOLDEN}")
     fresh = tmp_path / "fresh.h5"
     summary = run_sweep(sc, GOLDEN_SCENARIO, fresh, execution=ExecutionSettings(workers=1))

@@ -219,58 +219,48 @@ def _travel_to_balance(probe, flexion_rad, load, guess_m) -> tuple[NDArray, int]
     :data:`MAX_TRAVEL_MM` (or the compressive balance is not bracketed on the way).
     """
     tibia = _TravelledTibia(probe, flexion_rad, load, guess_m)
-    axial_mm = tibia.balanced_axial_mm(0.0, 0.0)
-    if axial_mm is None:
-        return None
-    # The residual pushes the tibia towards its equilibrium: travel that way.
-    direction = 1.0 if tibia.reaction_n(0.0, axial_mm) > 0.0 else -1.0
-    axial_guess = {"mm": axial_mm}
-
-    def reaction(travel_mm: float) -> float:
-        axial = tibia.balanced_axial_mm(travel_mm, axial_guess["mm"])
-        if axial is None:
-            raise _Unbracketed
-        axial_guess["mm"] = axial
-        return tibia.reaction_n(travel_mm, axial)
-
     try:
-        travel_mm = _march_to_root(reaction, 0.0, direction * TRAVEL_STEP_MM,
+        # the residual pushes the tibia towards its equilibrium: travel that way
+        direction = 1.0 if tibia.reaction_n(0.0) > 0.0 else -1.0
+        travel_mm = _march_to_root(tibia.reaction_n, 0.0, direction * TRAVEL_STEP_MM,
                                    int(MAX_TRAVEL_MM / TRAVEL_STEP_MM))  # fmt: skip
+        if travel_mm is None:
+            return None
+        tibia.reaction_n(travel_mm)  # Brent's last evaluation need not be its root
     except _Unbracketed:
         return None
-    if travel_mm is None:
-        return None
-    axial_mm = tibia.balanced_axial_mm(travel_mm, axial_guess["mm"])
-    if axial_mm is None:
-        return None
-    return tibia.origin_m(travel_mm, axial_mm), tibia.evaluations
+    return tibia.origin_m(travel_mm), tibia.evaluations
 
 
 class _TravelledTibia:
-    """The tibia moved from a base origin along its own anterior and proximal axes [mm]."""
+    """The tibia moved from a base origin along its own anterior axis [mm], each position
+    with its compressive balance along its long axis solved (kept in ``axial_mm``)."""
 
     def __init__(self, probe, flexion_rad, load, base_m):
         frame = rotation(-flexion_rad)
         self.anterior, self.proximal = frame[:, 0], frame[:, 1]
         self.probe, self.flexion_rad, self.load = probe, flexion_rad, load
         self.base = np.asarray(base_m, dtype=float)
+        self.axial_mm = 0.0
         self.evaluations = 0
 
-    def origin_m(self, travel_mm: float, axial_mm: float) -> NDArray:
-        offset = travel_mm * self.anterior + axial_mm * self.proximal
-        return self.base + offset * LENGTH_SCALE_M
+    def origin_m(self, travel_mm: float, axial_mm: float | None = None) -> NDArray:
+        axial = self.axial_mm if axial_mm is None else axial_mm
+        return self.base + (travel_mm * self.anterior + axial * self.proximal) * LENGTH_SCALE_M
 
     def net_n(self, travel_mm: float, axial_mm: float) -> NDArray:
         self.evaluations += 1
         pose = tibia_pose(self.flexion_rad, self.origin_m(travel_mm, axial_mm))
         return _net_force(self.probe, pose, self.load)[1]
 
-    def reaction_n(self, travel_mm: float, axial_mm: float) -> float:
-        """Residual force along the tibial anterior axis [N]."""
-        return float(self.net_n(travel_mm, axial_mm) @ self.anterior)
+    def reaction_n(self, travel_mm: float) -> float:
+        """Residual force along the tibial anterior axis [N] at ``travel_mm``, balanced
+        along the tibia (the balance is searched from the last one)."""
+        self.axial_mm = self._balanced_axial_mm(travel_mm)
+        return float(self.net_n(travel_mm, self.axial_mm) @ self.anterior)
 
-    def balanced_axial_mm(self, travel_mm: float, guess_mm: float) -> float | None:
-        """Axial offset [mm] with no net force along the tibia, searched from ``guess_mm``.
+    def _balanced_axial_mm(self, travel_mm: float) -> float:
+        """Axial offset [mm] with no net force along the tibia, searched from the last one.
 
         The contact pushes the tibia distally the harder the closer it is to the femur, so
         a positive (proximal) residual means the balance lies further proximal.
@@ -279,8 +269,11 @@ class _TravelledTibia:
         def axial_n(e: float) -> float:
             return float(self.net_n(travel_mm, e) @ self.proximal)
 
-        step = AXIAL_STEP_MM if axial_n(guess_mm) > 0.0 else -AXIAL_STEP_MM
-        return _march_to_root(axial_n, guess_mm, step, MAX_AXIAL_STEPS)
+        step = AXIAL_STEP_MM if axial_n(self.axial_mm) > 0.0 else -AXIAL_STEP_MM
+        found = _march_to_root(axial_n, self.axial_mm, step, MAX_AXIAL_STEPS)
+        if found is None:
+            raise _Unbracketed
+        return found
 
 
 def _march_to_root(f, x0: float, step: float, max_steps: int) -> float | None:

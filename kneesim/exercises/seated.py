@@ -75,7 +75,9 @@ class StaticProbe:
 
     def __init__(self, knee: KneeModel, strengths: np.ndarray):
         self.knee = knee
-        self.model = assemble(knee, {b: Fixed((0.0, 0.0, 0.0)) for b in BODY_ORDER}, strengths)
+        self.strengths = np.asarray(strengths, dtype=float)
+        self.model = assemble(knee, {b: Fixed((0.0, 0.0, 0.0)) for b in BODY_ORDER},
+                              self.strengths)  # fmt: skip
         self.scratch = self.model.scratch()
 
     def evaluate(self, poses: dict[str, np.ndarray]):
@@ -153,8 +155,8 @@ def solve_seated_equilibrium(
         return _solve_from(probe, femur_pose, flexion_rad,
                            initial_tibia_pose(knee, femur_pose, flexion_rad))  # fmt: skip
     except SolverFailure:
-        if np.any(np.asarray(strengths) < 1.0):
-            return _weakened_in_steps(knee, np.asarray(strengths, dtype=float), flexion_rad)
+        if np.any(probe.strengths < 1.0):
+            return _weakened_in_steps(knee, probe.strengths, flexion_rad)
         if abs(flexion_rad - np.pi / 2) < CONTINUATION_STEP_RAD:
             raise
     steps = int(np.ceil(abs(flexion_rad - np.pi / 2) / CONTINUATION_STEP_RAD))
