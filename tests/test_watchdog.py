@@ -289,3 +289,52 @@ def test_nested_run_and_watchdog_hooks_pass_other_unraisables_on_once(tmp_path, 
 
     assert run_interruptible(body, tmp_path / "absent.h5", time_limit_s=60.0) == 1
     assert seen == [ValueError, ValueError]
+
+
+def _stopped_inside_compiled_code(*args, **kwargs):
+    """What numba raises when the watchdog's exception lands as a compiled function returns."""
+    try:
+        raise TimeLimitExceeded()
+    except TimeLimitExceeded as exc:
+        raise SystemError("<function> returned a result with an exception set") from exc
+
+
+@pytest.mark.parametrize("where", ["equilibrium", "modes"])
+def test_a_stage_stopped_inside_compiled_code_is_recorded_as_the_time_limit(
+        knee, monkeypatch, where):  # fmt: skip
+    """The stage's own isolation (no equilibrium: a failed stage; modes: analysis only)
+    must not record the watchdog's stop as a solver failure."""
+    import numpy as np
+
+    from kneesim.exercises import nervous_leg_sweep
+    from kneesim.exercises.nervous_leg import NervousLeg
+    from kneesim.model.knee import resolve_strengths
+    from kneesim.study.worker import STATUS_FAILED, StageTask, run_task_limited
+
+    if where == "equilibrium":
+        monkeypatch.setattr(nervous_leg_sweep, "solve_seated_equilibrium",
+                            _stopped_inside_compiled_code)  # fmt: skip
+    else:
+        monkeypatch.setattr(NervousLeg, "modes", _stopped_inside_compiled_code)
+    strengths = tuple(float(s) for s in resolve_strengths({}))
+    settings = nervous_leg_sweep.SeatedStageSettings(float(np.radians(90)), ("elastic",), True)
+    record = run_task_limited(knee, StageTask("nervous_leg", 0, "c0", strengths, settings),
+                              TINY_LIMIT_S)  # fmt: skip
+    assert record.status == STATUS_FAILED
+    assert f"wall-clock time limit of {TINY_LIMIT_S:g} s" in record.message, record.message
+
+
+def test_a_sensitivity_sample_stopped_inside_compiled_code_is_recorded_as_the_time_limit(
+        monkeypatch):  # fmt: skip
+    from types import SimpleNamespace
+
+    from kneesim.study import sensitivity
+    from kneesim.study.worker import run_task_limited
+
+    monkeypatch.setattr(sensitivity, "build_knee_model", _stopped_inside_compiled_code)
+    task = SimpleNamespace(hash="s0", index=0, params=None, profiles=None, settings=((),))
+    task.run = lambda knee: sensitivity.run_sample_task(task)
+    task.failed = lambda message: sensitivity.SampleTask.failed(task, message)
+    record = run_task_limited(None, task, TINY_LIMIT_S)
+    assert record.status == "failed"
+    assert f"wall-clock time limit of {TINY_LIMIT_S:g} s" in record.message, record.message

@@ -48,6 +48,7 @@ from kneesim.output.sweep_results import (
     write_condition,
 )
 from kneesim.output.sweep_tables import PreviousSweep, SweepCases, SweepFindings
+from kneesim.study.interrupts import stopped_by_watchdog
 
 if TYPE_CHECKING:  # the exercise module declares this plug-in and hands itself to it
     from kneesim.exercises.nervous_leg import NervousLegResult
@@ -85,6 +86,8 @@ class SeatedModesStage(ConditionStage):
         try:
             eq = solve_seated_equilibrium(knee, strengths, settings.flexion_rad)
         except Exception as exc:  # noqa: BLE001 - isolation: recorded, the sweep goes on
+            if stopped_by_watchdog(exc):  # numba's SystemError around the time limit
+                raise
             return CaseOutcome(STATUS_FAILED, f"no seated equilibrium: {exc}", None)
         result = SeatedStageResult(eq)
         message = ""
@@ -96,6 +99,8 @@ class SeatedModesStage(ConditionStage):
                         analysis = exercise.modes(knee, strengths, visco, eq, lin)
                         result.modes[f"{model}/{analysis.linearisation}"] = analysis
             except Exception as exc:  # noqa: BLE001 - modes are analysis; the cases still run
+                if stopped_by_watchdog(exc):
+                    raise
                 message = f"modes not computed: {type(exc).__name__}: {exc}"
         return CaseOutcome(STATUS_OK, message, result)
 

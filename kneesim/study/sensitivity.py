@@ -71,6 +71,7 @@ from kneesim.parameters.distributions import (
 from kneesim.parameters.schema import BoneProfiles, ParameterSet
 from kneesim.study.grid import resolved_conditions
 from kneesim.study.hashing import case_hash, knee_fingerprint, strengths_hash
+from kneesim.study.interrupts import stopped_by_watchdog
 from kneesim.study.running import POLL_INTERVAL_S, ExecutionSettings, SweepReporter
 from kneesim.study.schema import SweepScenario, sweep_from_mapping
 from kneesim.study.worker import worker_name
@@ -220,6 +221,8 @@ def run_sample_task(task: SampleTask) -> SampleRecord:
             amp[k], phase[k] = r.relative_amplitude, r.harmonic_phase_rad
             steady[k] = bool(r.steady_state_reached)
     except Exception as exc:  # noqa: BLE001 - isolation: recorded, the study goes on
+        if stopped_by_watchdog(exc):  # numba's SystemError around the time limit
+            raise
         status, message = "failed", f"{type(exc).__name__}: {exc}"
     return SampleRecord(task.hash, status, message, amp, phase, steady,
                         time.perf_counter() - start, worker_name(), task.index)  # fmt: skip
