@@ -82,3 +82,27 @@ class SolverFailure(Exception):
 #: (non-finite residuals, a singular matrix, an overflow): the case is recorded as failed.
 #: ``numpy.linalg.LinAlgError`` is a ``ValueError``.
 NUMERICAL_FAILURES = (SolverFailure, ArithmeticError, ValueError)
+
+
+class WatchdogStop(BaseException):
+    """Base of the wall-clock watchdog's exception (``kneesim.study.interrupts``), defined
+    here so that every layer can tell a stopped task from a failed one.
+
+    A ``BaseException``, like ``KeyboardInterrupt``, so that library code catching
+    ``Exception`` (an optimiser's fallback, a progress printer) cannot swallow it.
+    """
+
+
+#: Links of ``__cause__`` / ``__context__`` followed to find the watchdog's exception.
+MAX_EXCEPTION_CHAIN = 8
+
+
+def stopped_by_watchdog(exc: BaseException) -> bool:
+    """Whether ``exc`` is the watchdog's exception, or wraps it (numba's SystemError when it
+    landed as a compiled function returned)."""
+    seen = 0
+    while exc is not None and seen < MAX_EXCEPTION_CHAIN:
+        if isinstance(exc, WatchdogStop):
+            return True
+        exc, seen = exc.__cause__ or exc.__context__, seen + 1
+    return False

@@ -29,6 +29,7 @@ from kneesim.exercises.nervous_leg import nervous_leg_modes
 from kneesim.exercises.seated import solve_seated_equilibrium
 from kneesim.model.knee import build_knee_model, resolve_strengths
 from kneesim.parameters import load_parameter_set
+from kneesim.parameters.lenhart2015 import mapped_fibres
 from kneesim.study.check import FLEXION_LOAD_N
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -91,3 +92,19 @@ def test_femur_mode_grows_as_the_cube_root_of_contact_stiffness():
     assert CUBE_ROOT_SLOPE_BAND[0] <= slope <= CUBE_ROOT_SLOPE_BAND[1]
     # C3's 32 +- 2 Hz lies below the whole range: the softest cartilage is above 34 Hz
     assert low > 34.0
+
+
+def test_aclant_scan_starts_at_the_strand_means_and_ships_within_their_span():
+    path = ROOT / "benchmarks" / "calibration" / "scan_aclant.py"
+    spec = importlib.util.spec_from_file_location("scan_aclant", path)
+    scan = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(scan)
+    params, _, _ = load_parameter_set()
+    shipped = params.ligaments.fibres["ACLant"]
+    (femur_shift, tibia_shift) = scan.SHIPPED_SHIFTS_MM
+    np.testing.assert_allclose(scan.shifted("a", femur_shift), shipped.femur_m, atol=1e-9)
+    np.testing.assert_allclose(scan.shifted("b", tibia_shift), shipped.tibia_m, atol=1e-9)
+    assert scan.within_span("a", shipped.femur_m) and scan.within_span("b", shipped.tibia_m)
+    mapped = mapped_fibres()["ACLant"]
+    np.testing.assert_allclose(scan.shifted("a", (0.0, 0.0)), mapped.proximal_m, atol=1e-6)
+    assert not scan.within_span("a", np.add(mapped.proximal_m, (0.0, -2e-3)).tolist())

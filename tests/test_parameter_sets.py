@@ -33,6 +33,9 @@ REFERENCE_STRAIN_ALLOWANCE = 0.03
 #: Surg Am 89:2000), Table 5 frame [m] (docs/calibration.md): MCLoblq's femoral insertion is
 #: calibrated on the line between the mapped lenhart2015 point and this one.
 LAPRADE_POL_FEMUR_M = (-0.0289, 0.0404)
+#: Fibres whose insertions are calibrated within the span of their bundle's strand end
+#: points (docs/calibration.md; benchmarks/calibration/scan_aclant.py).
+WITHIN_STRAND_SPAN = ("ACLant",)
 
 
 @pytest.mark.parametrize("name", sorted(PARAMETER_SETS))
@@ -104,9 +107,14 @@ def test_shipped_lenhart_set_is_the_mapping():
         shipped = raw["ligaments"]["fibres"][name]
         if name == "MCLoblq":
             _assert_between(shipped["femur_m"], mapped.proximal_m, LAPRADE_POL_FEMUR_M)
+        elif name in WITHIN_STRAND_SPAN:
+            _assert_within_strand_span(shipped["femur_m"], mapped.bundle, "a")
         else:
             assert shipped["femur_m"] == pytest.approx(list(mapped.proximal_m), abs=5e-6)
-        assert shipped["tibia_m"] == pytest.approx(list(mapped.distal_m), abs=5e-6)
+        if name in WITHIN_STRAND_SPAN:
+            _assert_within_strand_span(shipped["tibia_m"], mapped.bundle, "b")
+        else:
+            assert shipped["tibia_m"] == pytest.approx(list(mapped.distal_m), abs=5e-6)
         assert shipped["stiffness_n"] == pytest.approx(mapped.stiffness_n)
         assert shipped["bundle"] == mapped.bundle
         shift = shipped["reference_strain"] - mapped.reference_strain
@@ -116,6 +124,13 @@ def test_shipped_lenhart_set_is_the_mapping():
     assert raw["patella"]["apex_m"] == pytest.approx(list(tendon.proximal_m), abs=5e-6)
     assert raw["patellar_tendon"]["slack_length_m"] == pytest.approx(tendon.slack_length_m,
                                                                      abs=5e-6)
+
+
+def _assert_within_strand_span(point, bundle: str, end: str) -> None:
+    """Each coordinate of ``point`` lies within the range of the bundle's strand end
+    points (``end`` "a": femoral, "b": tibial), so the fibre stays on its footprint."""
+    xy = np.array([[float(r[f"{end}x_m"]), float(r[f"{end}y_m"])] for r in _strands(bundle)])
+    assert np.all(xy.min(axis=0) <= point) and np.all(point <= xy.max(axis=0)), (point, bundle)
 
 
 def _assert_between(point, start, end, tol_m=5e-6):

@@ -1,8 +1,8 @@
 """The default knee behaves like a knee: physiological targets P1-P4 (docs/physiology.md).
 
-Asserted as properties of the default parameter set. The parts of P2 the default knee is
-known to miss (ACLant isometry, PCLpos-PCLant order; docs/calibration.md says why) are
-asserted as far as they hold, so a change that makes them worse fails too.
+Asserted as properties of the default parameter set. The part of P2 the default knee is
+known to miss (the PCLpos-PCLant order at full extension; docs/calibration.md says why) is
+asserted as far as it holds, so a change that makes it worse fails too.
 """
 
 import json
@@ -13,9 +13,10 @@ import pytest
 
 from kneesim.study.check import check_physiology
 
-#: Bound of the known miss [-]: the current ACLant strain range over 0-90 deg (0.057) with
-#: a margin, so that a regression is caught (docs/calibration.md has the figures).
-ACLANT_RANGE_MAX = 0.065
+#: Bound of the known miss [-]: PCLant's strain at full extension less PCLpos's (now
+#: 0.020; P2 asks for below 0) with a margin, so that a regression is caught
+#: (docs/calibration.md has the figures).
+PCL_ORDER_GAP_MAX = 0.03
 #: P2's force cap [N] (physiological-targets.md).
 FLEXION_FORCE_MAX_N = 150.0
 
@@ -34,14 +35,16 @@ def test_p1_seated_knee_is_not_clamped(targets):
 
 def test_p2_bundle_functions_that_hold(targets):
     parts = targets["P2"].figures["parts"]
+    assert parts["ACLant isometric"]
     assert parts["ACLpos slackens"]
     assert parts["PCLant tightens"]
     assert parts["LCL, PSCAP slacken"]
 
 
-def test_p2_known_misses_do_not_get_worse(targets):
+def test_p2_known_miss_does_not_get_worse(targets):
     figures = targets["P2"].figures
-    assert figures["aclant_range"] <= ACLANT_RANGE_MAX
+    pclant, pclpos = figures["pclant_strain_0"], figures["pclpos_strain_0"]
+    assert pclant - pclpos <= PCL_ORDER_GAP_MAX
     assert figures["max_force_n"] <= FLEXION_FORCE_MAX_N
 
 

@@ -165,7 +165,7 @@ def test_work_estimate():
 @pytest.mark.parametrize(("key", "value", "needle"), [
     ("ligaments.fibres.ACLant.femur_m", "[1.0e308, 0.0]", "within 0.2 m"),
     ("ligaments.fibres.ACLant.tibia_m", "[1.0e6, 0.0]", "within 0.2 m"),
-    ("ligaments.fibres.ACLant.tibia_m", "[-0.02113, 0.02872]", "apart"),  # = its femur_m
+    ("ligaments.fibres.ACLant.tibia_m", "[-0.021627, 0.027618]", "apart"),  # = its femur_m
     ("ligaments.fibres.ACLant.stiffness_n", "1.0e12", "less than or equal"),
     ("ligaments.fibres.ACLant.stiffness_n", ".nan", "finite"),
     ("ligaments.fibres.ACLant.stiffness_n", "0", "greater than 0"),

@@ -73,3 +73,59 @@ def test_both_cruciates_torn_is_reached_by_weakening_them_in_steps(knee, monkeyp
     monkeypatch.setattr(seated, "_weakened_in_steps", no_continuation)
     with pytest.raises(seated.SolverFailure):
         solve_seated_equilibrium(knee, strengths)
+
+
+def _softest_in_range() -> dict:
+    """The estimates at the soft ends of their allowed ranges together, as the femur-mode
+    study defines them (``benchmarks/calibration/femur_mode_sensitivity.py``): the default
+    start of the seated solve falls off the femur for this knee."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / "calibration"
+    spec = importlib.util.spec_from_file_location(
+        "femur_mode_sensitivity", path / "femur_mode_sensitivity.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module.SOFTEST_IN_RANGE
+
+
+#: Steps of the independent path below: each estimate moved from its shipped value [-].
+PARAMETER_STEPS = 10
+
+
+def _soft_knee(fraction: float):
+    from kneesim.model.knee import build_knee_model
+    from kneesim.parameters import load_parameter_set
+
+    shipped, _, _ = load_parameter_set()
+    fibres = shipped.ligaments.fibres
+    overrides = {}
+    for key, soft in _softest_in_range().items():
+        _, _, fibre, field = key.split(".")
+        value = getattr(fibres[fibre], field)
+        overrides[key] = value + fraction * (soft - value)
+    params, profiles, _ = load_parameter_set(overrides=overrides, source="test")
+    return build_knee_model(params, profiles)
+
+
+def test_a_soft_knee_the_default_start_misses_is_found_by_travel(monkeypatch):
+    """The displacement-controlled fallback finds the equilibrium that parameter
+    continuation from the shipped knee (each solve started from the previous one) reaches
+    independently; without the fallback the solve fails."""
+    from kneesim.exercises import seated
+
+    strengths = resolve_strengths({})
+    knee = _soft_knee(1.0)
+    found = solve_seated_equilibrium(knee, strengths)
+    eq = None
+    for fraction in np.linspace(0.0, 1.0, PARAMETER_STEPS + 1):
+        eq = solve_seated_equilibrium(_soft_knee(float(fraction)), strengths,
+                                      guess=None if eq is None else eq.tibia_pose)  # fmt: skip
+    np.testing.assert_allclose(found.tibia_pose, eq.tibia_pose, atol=1e-9)
+    assert np.max(np.abs(found.residual_nm)) <= EQUILIBRIUM_MOMENT_TOL_NM
+    assert abs(complex(*found.contact_force_n)) > 0.0
+
+    monkeypatch.setattr(seated, "_travel_to_balance", lambda *args: None)
+    with pytest.raises(seated.SolverFailure):
+        solve_seated_equilibrium(knee, strengths)

@@ -149,6 +149,26 @@ def test_time_in_numba_compilation_is_not_counted():
     assert reached and time.monotonic() - compiled_at < SLOW_TASK_S / 2
 
 
+
+def test_a_limit_reached_while_compiling_stops_the_work_soon_after():
+    """The work done after a compilation that outlasted the limit is charged from the
+    compiler's end: the stop comes one poll after the work's own share is used up, not
+    seconds later (a worker's first case, whose kernels load from the cache, is as short
+    as its limit)."""
+    from numba.core import event as numba_event
+
+    with pytest.raises(TimeLimitExceeded), time_limit(TINY_LIMIT_S):
+        numba_event.start_event("numba:compiler_lock")
+        try:
+            time.sleep(1.1 * TINY_LIMIT_S)  # the limit falls due while "compiling"
+        finally:
+            numba_event.end_event("numba:compiler_lock")
+        compiled_at = time.monotonic()
+        _spin(SLOW_TASK_S)
+    work_s = time.monotonic() - compiled_at
+    # the work's share is the whole limit; a half-second poll would have let it run 0.47 s
+    assert work_s < 1.25 * TINY_LIMIT_S, work_s
+
 def test_in_process_executor_stops_the_slow_case_only(knee, monkeypatch):
     monkeypatch.setenv(TIME_LIMIT_ENV, str(TINY_LIMIT_S))
     executor = executors.InProcessExecutor(knee)
@@ -189,10 +209,12 @@ def test_process_pool_stops_slow_and_stuck_cases(knee, monkeypatch):
     assert "worker process was killed" in by_hash["stuck"].message
 
 
+#: Each case integrates 3 s of undamped knee (30 periods at 10-12 Hz): about 0.3 s of work
+#: even on a fast machine, so the 0.05 s limit of the test below always stops it.
 SWEEP = """\
 exercise: nervous_leg
-excitation: {frequencies_hz: [30, 35]}
-steady_state: {min_periods: 30, max_duration_s: 0.5, samples_per_period: 40}
+excitation: {frequencies_hz: [10, 12]}
+steady_state: {min_periods: 30, max_duration_s: 3.0, samples_per_period: 40}
 sweep:
   conditions: [{deficiencies: {ACL: 0.05}}]
   models: [elastic]

@@ -18,9 +18,12 @@ appends it to ``--out``); a few seconds per variant.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from jsonl import emit  # noqa: E402 - the calibration scripts' output
 
 from kneesim.config.settings import parse_settings
 from kneesim.errors import KneesimUserError, SolverFailure
@@ -143,12 +146,8 @@ def main(argv: list[str] | None = None) -> int:
             result = femur_modes(overrides)
         except KneesimUserError as exc:
             result = {"error": str(exc)}
-        line = json.dumps({"variant": label, "overrides": overrides, "modes": result,
-                           "seconds": round(time.perf_counter() - start, 1)})  # fmt: skip
-        print(line, flush=True)
-        if args.out:
-            with open(args.out, "a", encoding="utf-8") as handle:
-                handle.write(line + "\n")
+        emit({"variant": label, "overrides": overrides, "modes": result,
+              "seconds": round(time.perf_counter() - start, 1)}, args.out)  # fmt: skip
     return 0
 
 

@@ -20,11 +20,14 @@ One JSON line per variant on stdout (and appended to ``--out``); about 1 min per
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from jsonl import emit  # noqa: E402 - the calibration scripts' output
 
 from kneesim.config.settings import parse_settings
 from kneesim.errors import KneesimUserError, SolverFailure
@@ -123,13 +126,9 @@ def main(argv: list[str] | None = None) -> int:
                 result = grade(overrides, args.side_to_side)
             except KneesimUserError as exc:
                 result = {"error": str(exc)}
-            line = json.dumps({"shift_mm": shift, "reference_strain": eps_ref, "extra": extra,
-                               "femur_m": insertion_at(shift), "targets": result,
-                               "seconds": round(time.perf_counter() - start, 1)})  # fmt: skip
-            print(line, flush=True)
-            if args.out:
-                with open(args.out, "a", encoding="utf-8") as handle:
-                    handle.write(line + "\n")
+            emit({"shift_mm": shift, "reference_strain": eps_ref, "extra": extra,
+                  "femur_m": insertion_at(shift), "targets": result,
+                  "seconds": round(time.perf_counter() - start, 1)}, args.out)  # fmt: skip
     return 0
 
 

@@ -36,7 +36,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.optimize import brentq, least_squares
+from scipy.optimize import least_squares
 
 from kneesim.errors import SolverFailure
 from kneesim.exercises.drawer import (
@@ -46,10 +46,20 @@ from kneesim.exercises.drawer import (
     cross_z,
     tibia_state,
 )
-from kneesim.exercises.seated import POSTERIOR_ARC_SAMPLES, POSTERIOR_ARC_U, StaticProbe
+from kneesim.exercises.seated import (
+    AXIAL_STEP_MM,
+    BRACKET_TOL_MM,
+    MAX_AXIAL_STEPS,
+    MAX_TRAVEL_MM,
+    POSTERIOR_ARC_SAMPLES,
+    POSTERIOR_ARC_U,
+    TRAVEL_STEP_MM,
+    StaticProbe,
+)
 from kneesim.geometry.curves import fit_circle
 from kneesim.geometry.frames import rotation, to_global, to_local
 from kneesim.model.knee import KneeModel
+from kneesim.solvers.bracket import march_to_root
 
 #: Solver unknowns are tibial translations in millimetres, so LM steps are well scaled.
 LENGTH_SCALE_M = 1e-3
@@ -61,20 +71,6 @@ MAX_EVALUATIONS = 400
 #: protocol (a relaxed shank held by the examiner, physiological target P2); 15 N the middle.
 DEFAULT_COMPRESSIVE_LOAD_N = 15.0
 MM_PER_M = 1e3
-#: Step of the displacement-controlled fallback along the tibial anterior axis [mm]: well
-#: below the 1-5 mm over which a fibre of the default knee goes from slack to carrying the
-#: clinical 134 N, so a sign change of the residual is not stepped over.
-TRAVEL_STEP_MM = 0.25
-#: Farthest the fallback moves the tibia from its guess [mm]: beyond any clinical laxity
-#: (grade III posterior drawer > 10 mm, Harner and Hoher 1998; an ACL-torn Lachman 15-20 mm).
-MAX_TRAVEL_MM = 40.0
-#: Step of the compressive-balance search along the tibial long axis [mm]: the contact force
-#: of the default knee changes by ~100 N per 0.1 mm of overlap, so the bracket stays local.
-AXIAL_STEP_MM = 0.05
-#: Steps of the compressive-balance search before giving up [-] (5 mm either way).
-MAX_AXIAL_STEPS = 100
-#: Brent tolerance of the fallback's one-dimensional solves [mm]; the polish does the rest.
-BRACKET_TOL_MM = 1e-9
 
 
 @dataclass(frozen=True)
@@ -222,8 +218,8 @@ def _travel_to_balance(probe, flexion_rad, load, guess_m) -> tuple[NDArray, int]
     try:
         # the residual pushes the tibia towards its equilibrium: travel that way
         direction = 1.0 if tibia.reaction_n(0.0) > 0.0 else -1.0
-        travel_mm = _march_to_root(tibia.reaction_n, 0.0, direction * TRAVEL_STEP_MM,
-                                   int(MAX_TRAVEL_MM / TRAVEL_STEP_MM))  # fmt: skip
+        travel_mm = march_to_root(tibia.reaction_n, 0.0, direction * TRAVEL_STEP_MM,
+                                  int(MAX_TRAVEL_MM / TRAVEL_STEP_MM), BRACKET_TOL_MM)  # fmt: skip
         if travel_mm is None:
             return None
         tibia.reaction_n(travel_mm)  # Brent's last evaluation need not be its root
@@ -270,25 +266,10 @@ class _TravelledTibia:
             return float(self.net_n(travel_mm, e) @ self.proximal)
 
         step = AXIAL_STEP_MM if axial_n(self.axial_mm) > 0.0 else -AXIAL_STEP_MM
-        found = _march_to_root(axial_n, self.axial_mm, step, MAX_AXIAL_STEPS)
+        found = march_to_root(axial_n, self.axial_mm, step, MAX_AXIAL_STEPS, BRACKET_TOL_MM)
         if found is None:
             raise _Unbracketed
         return found
-
-
-def _march_to_root(f, x0: float, step: float, max_steps: int) -> float | None:
-    """Root of ``f`` found by stepping from ``x0`` by ``step`` until ``f`` changes sign, then
-    Brent's method in the last step; None when no sign change comes within ``max_steps``."""
-    x, fx = x0, f(x0)
-    if fx == 0.0:
-        return x
-    for _ in range(max_steps):
-        ahead = x + step
-        f_ahead = f(ahead)
-        if (f_ahead > 0.0) != (fx > 0.0):
-            return brentq(f, min(x, ahead), max(x, ahead), xtol=BRACKET_TOL_MM)
-        x, fx = ahead, f_ahead
-    return None
 
 
 class _Unbracketed(Exception):

@@ -21,6 +21,7 @@ from kneesim.analysis.modes import LINEARISATIONS, ModalAnalysis
 from kneesim.analysis.resonance import METHOD as RESONANCE_METHOD
 from kneesim.analysis.resonance import find_resonances
 from kneesim.config.limits import nervous_leg_periods
+from kneesim.errors import stopped_by_watchdog
 from kneesim.exercises.seated import SeatedEquilibrium, solve_seated_equilibrium
 from kneesim.exercises.sweeping import AxisPoint, CaseOutcome, ConditionStage, SweepPlugin
 from kneesim.model.assemble import BODY_ORDER
@@ -48,7 +49,6 @@ from kneesim.output.sweep_results import (
     write_condition,
 )
 from kneesim.output.sweep_tables import PreviousSweep, SweepCases, SweepFindings
-from kneesim.study.interrupts import stopped_by_watchdog
 
 if TYPE_CHECKING:  # the exercise module declares this plug-in and hands itself to it
     from kneesim.exercises.nervous_leg import NervousLegResult

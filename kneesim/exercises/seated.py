@@ -24,6 +24,7 @@ from kneesim.model.assemble import BODY_ORDER, Fixed, anatomical_to_com_pose, as
 from kneesim.model.kernel import FIB_FORCE, evaluate
 from kneesim.model.knee import KneeModel
 from kneesim.output.results import write_equilibrium
+from kneesim.solvers.bracket import march_to_root
 
 FEMUR_HORIZONTAL_RAD = np.pi / 2  # femur anatomical +y along global -X (thigh on the seat)
 #: Moment residual accepted as equilibrium [N m]: about 1e-8 of the femur's gravity moment
@@ -51,6 +52,21 @@ CONTINUATION_STEP_RAD = np.radians(1.0)
 #: knee, 0 the target. Geometric, because the tibia moves most over a tear's last percent
 #: (the PCL- and ACL-torn default knee: 7 mm over the last 1 %, under 1 mm from 100 to 1 %).
 STRENGTH_CONTINUATION = (0.3, 0.1, 0.03, 0.01, 0.003, 0.0)
+#: Displacement-controlled fallback of the static solvers (here and in
+#: ``kneesim.exercises.loaded_tibia``). Step along the tibial anterior axis [mm]: well
+#: below the 1-5 mm over which a fibre of the default knee goes from slack to carrying the
+#: clinical 134 N, so a sign change of the residual is not stepped over.
+TRAVEL_STEP_MM = 0.25
+#: Farthest the fallback moves the tibia from its guess [mm]: beyond any clinical laxity
+#: (grade III posterior drawer > 10 mm, Harner and Hoher 1998; an ACL-torn Lachman 15-20 mm).
+MAX_TRAVEL_MM = 40.0
+#: Step of the compressive-balance search along the tibial long axis [mm]: the contact force
+#: of the default knee changes by ~100 N per 0.1 mm of overlap, so the bracket stays local.
+AXIAL_STEP_MM = 0.05
+#: Steps of the compressive-balance search before giving up [-] (5 mm either way).
+MAX_AXIAL_STEPS = 100
+#: Brent tolerance of the fallback's one-dimensional solves [mm]; the polish does the rest.
+BRACKET_TOL_MM = 1e-9
 
 
 @dataclass(frozen=True)
@@ -144,19 +160,24 @@ def solve_seated_equilibrium(
     previous one rolled about the posterior condyle centre. A deficient knee whose start
     does not converge (nothing holds its tibia until a slack fibre engages millimetres
     away) is reached from the intact knee's equilibrium by weakening its deficient fibres
-    in the steps of :data:`STRENGTH_CONTINUATION`, each started from the previous one.
+    in the steps of :data:`STRENGTH_CONTINUATION`, each started from the previous one. An
+    intact knee whose start does not converge (slack fibres at their softest) is searched
+    under displacement control first (:func:`_travel_to_balance`).
     """
     femur_pose = np.array([0.0, 0.0, FEMUR_HORIZONTAL_RAD])
     probe = StaticProbe(knee, strengths)
     if guess is not None:
         start = np.array([guess[0], guess[1], femur_pose[2] - flexion_rad])
         return _solve_from(probe, femur_pose, flexion_rad, start)
+    start = initial_tibia_pose(knee, femur_pose, flexion_rad)
     try:
-        return _solve_from(probe, femur_pose, flexion_rad,
-                           initial_tibia_pose(knee, femur_pose, flexion_rad))  # fmt: skip
+        return _solve_from(probe, femur_pose, flexion_rad, start)
     except SolverFailure:
         if np.any(probe.strengths < 1.0):
             return _weakened_in_steps(knee, probe.strengths, flexion_rad)
+        travelled = _travel_to_balance(probe, femur_pose, start)
+        if travelled is not None:
+            return _solve_from(probe, femur_pose, flexion_rad, travelled)
         if abs(flexion_rad - np.pi / 2) < CONTINUATION_STEP_RAD:
             raise
     steps = int(np.ceil(abs(flexion_rad - np.pi / 2) / CONTINUATION_STEP_RAD))
@@ -176,6 +197,84 @@ def _weakened_in_steps(knee: KneeModel, strengths: np.ndarray,
         eq = solve_seated_equilibrium(knee, strengths + remaining * (1.0 - strengths),
                                       flexion_rad, guess=eq.tibia_pose)  # fmt: skip
     return eq
+
+
+def _travel_to_balance(probe: StaticProbe, femur_pose, guess) -> np.ndarray | None:
+    """A start for the seated solve found under displacement control, or None.
+
+    The tibia is moved from ``guess`` along its own anterior axis in steps of
+    :data:`TRAVEL_STEP_MM`, at each position moved along its long axis until the femur's
+    moment about the hip vanishes (the contact carries the thigh: one-dimensional, stepped
+    by :data:`AXIAL_STEP_MM` and refined by Brent's method), until the tibia's moment about
+    the ankle changes sign, first in the direction it pushes the tibia, then the other way.
+    Returns the bracketed tibia pose.
+    """
+    tibia = _TravelledSeatedTibia(probe, femur_pose, guess)
+    steps = int(MAX_TRAVEL_MM / TRAVEL_STEP_MM)
+    try:
+        first = np.sign(tibia.ankle_moment_nm(0.0) * tibia.ankle_slope(0.0)) or 1.0
+        for direction in (-first, first):
+            tibia.axial_mm = 0.0
+            travel = march_to_root(tibia.ankle_moment_nm, 0.0, direction * TRAVEL_STEP_MM,
+                                   steps, BRACKET_TOL_MM)  # fmt: skip
+            if travel is not None:
+                tibia.ankle_moment_nm(travel)  # Brent's last evaluation need not be its root
+                return tibia.pose(travel)
+    except _Unbalanced:
+        return None
+    return None
+
+
+class _TravelledSeatedTibia:
+    """The seated tibia moved from a base pose along its anterior axis [mm], each position
+    with the femur's moment about the hip balanced along the tibia (kept in ``axial_mm``)."""
+
+    def __init__(self, probe: StaticProbe, femur_pose, base):
+        frame = rotation(float(base[2]))
+        self.anterior, self.proximal = frame[:, 0], frame[:, 1]
+        self.probe, self.femur_pose = probe, femur_pose
+        self.base = np.asarray(base, dtype=float)
+        self.axial_mm = 0.0
+
+    def pose(self, travel_mm: float, axial_mm: float | None = None) -> np.ndarray:
+        axial = self.axial_mm if axial_mm is None else axial_mm
+        shift = (travel_mm * self.anterior + axial * self.proximal) * TRANSLATION_UNIT_M
+        return np.array([*(self.base[:2] + shift), self.base[2]])
+
+    def moments_nm(self, travel_mm: float, axial_mm: float) -> np.ndarray:
+        poses = {"femur": self.femur_pose, "tibia": self.pose(travel_mm, axial_mm)}
+        return self.probe.moments_about(poses, PIVOTS)
+
+    def ankle_moment_nm(self, travel_mm: float) -> float:
+        """The tibia's moment about the ankle [N m] at ``travel_mm``, the femur balanced."""
+        self.axial_mm = self._balanced_axial_mm(travel_mm)
+        return float(self.moments_nm(travel_mm, self.axial_mm)[1])
+
+    def ankle_slope(self, travel_mm: float) -> float:
+        """Change of the ankle moment over one travel step, each end balanced [N m]."""
+        here = self.ankle_moment_nm(travel_mm)
+        return self.ankle_moment_nm(travel_mm + TRAVEL_STEP_MM) - here
+
+    def _balanced_axial_mm(self, travel_mm: float) -> float:
+        """Axial offset [mm] where the femur's moment about the hip vanishes, searched
+        from the last one towards where the moment falls (proximally, into contact, where
+        it does not change: nothing touches the femur there)."""
+
+        def hip_moment_nm(e: float) -> float:
+            return float(self.moments_nm(travel_mm, e)[0])
+
+        here = hip_moment_nm(self.axial_mm)
+        slope = hip_moment_nm(self.axial_mm + AXIAL_STEP_MM) - here
+        step = AXIAL_STEP_MM if slope == 0.0 or (here > 0.0) != (slope > 0.0) else -AXIAL_STEP_MM
+        found = march_to_root(hip_moment_nm, self.axial_mm, step, MAX_AXIAL_STEPS,
+                              BRACKET_TOL_MM)  # fmt: skip
+        if found is None:
+            raise _Unbalanced
+        return found
+
+
+class _Unbalanced(Exception):
+    """The femur's moment about the hip was not balanced along the tibia on the way."""
 
 
 def posterior_condyle_centre(knee: KneeModel) -> np.ndarray:

@@ -193,6 +193,8 @@ def check_passive_flexion(knee: KneeModel) -> tuple[TargetResult, TargetResult]:
                       value, not failed,
                       {"parts": parts, "slackening_0_to_90": slackening,
                        "aclant_range": acl_iso, "aclpos_drop": acl_pos_drop,
+                       "pclant_strain_0": float(strain["PCLant"][i0]),
+                       "pclpos_strain_0": float(strain["PCLpos"][i0]),
                        "max_force_n": force_max, "max_force_fibre": worst})  # fmt: skip
     x = r.contact_point_on_tibia_m[: i90 + 1, 0] * MM_PER_M
     anterior, posterior = float(np.max(x - x[0])), float(np.max(x[0] - x))

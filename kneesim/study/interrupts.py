@@ -33,6 +33,7 @@ from typing import TypeVar
 from numba.core import event as numba_event
 
 from kneesim.config.limits import TIME_LIMIT_ENV
+from kneesim.errors import WatchdogStop, stopped_by_watchdog  # noqa: F401 - re-exported
 from kneesim.output.hdf5 import mark_interrupted
 from kneesim.output.result_files import rewrite_status, space_reserve
 
@@ -143,12 +144,8 @@ def _run_interruptible(run: Callable[[], T], output: Path) -> T:
 # --- wall-clock watchdog -------------------------------------------------------------------
 
 
-class TimeLimitExceeded(BaseException):
-    """Raised in a thread whose work ran past its time limit (see :func:`time_limit`).
-
-    A ``BaseException``, like ``KeyboardInterrupt``, so that library code catching
-    ``Exception`` (an optimiser's fallback, a progress printer) cannot swallow it.
-    """
+class TimeLimitExceeded(WatchdogStop):
+    """Raised in a thread whose work ran past its time limit (see :func:`time_limit`)."""
 
     limit_s: float = math.inf
 
@@ -169,8 +166,10 @@ def _async_raise(thread_id: int, exc_type: type[BaseException] | None) -> None:
                                                if exc_type is not None else None)  # fmt: skip
 
 
-#: How often a watchdog due while numba compiles looks again [s].
-COMPILE_POLL_S = 0.5
+#: How often a watchdog due while numba compiles looks again [s]: a limit reached during
+#: compilation (a worker's first case loads its kernels) stops the work at most this long
+#: after the compiler is done; a look costs a timer thread, tens of microseconds.
+COMPILE_POLL_S = 0.01
 
 
 class _CompileClock(numba_event.Listener):
@@ -338,13 +337,3 @@ def time_limit(limit_s: float | None) -> Iterator[_Watchdog | None]:
         yield dog
     finally:
         dog.stop()
-
-
-def stopped_by_watchdog(exc: BaseException) -> bool:
-    """Whether ``exc`` is the watchdog's exception, or wraps it (numba's SystemError)."""
-    seen = 0
-    while exc is not None and seen < 8:
-        if isinstance(exc, TimeLimitExceeded):
-            return True
-        exc, seen = exc.__cause__ or exc.__context__, seen + 1
-    return False

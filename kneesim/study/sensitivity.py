@@ -38,7 +38,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from kneesim.analysis.sobol import fit_surrogate, roc_auc
 from kneesim.config.yaml_io import load_yaml_mapping, validation_error_to_user_error
-from kneesim.errors import KneesimUserError
+from kneesim.errors import KneesimUserError, stopped_by_watchdog
 from kneesim.exercises.base import build_knee, resolve_parameter_file, solver_options
 from kneesim.exercises.nervous_leg import (
     NervousLegSettings,
@@ -71,7 +71,6 @@ from kneesim.parameters.distributions import (
 from kneesim.parameters.schema import BoneProfiles, ParameterSet
 from kneesim.study.grid import resolved_conditions
 from kneesim.study.hashing import case_hash, knee_fingerprint, strengths_hash
-from kneesim.study.interrupts import stopped_by_watchdog
 from kneesim.study.running import POLL_INTERVAL_S, ExecutionSettings, SweepReporter
 from kneesim.study.schema import SweepScenario, sweep_from_mapping
 from kneesim.study.worker import worker_name

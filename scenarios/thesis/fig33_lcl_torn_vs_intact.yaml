@@ -10,7 +10,7 @@ description: "LCL torn against the intact knee"
 knee:
   flexion_deg: 90
 steady_state:
-  max_duration_s: 4.0          # undamped elastic cases stop here (flagged not steady)
+  max_duration_s: 4.0          # a case that has not settled by then stops (flagged not steady)
 output:
   path: ../../results/thesis/fig33_lcl_torn_vs_intact.h5
   save_histories: false         # --save-histories (or true here) keeps full time histories

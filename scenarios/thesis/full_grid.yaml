@@ -10,7 +10,7 @@ description: "the whole chapter V grid: 8 conditions x 2 ligament models x 12 fr
 knee:
   flexion_deg: 90
 steady_state:
-  max_duration_s: 4.0          # undamped elastic cases stop here (flagged not steady)
+  max_duration_s: 4.0          # a case that has not settled by then stops (flagged not steady)
 output:
   path: ../../results/thesis/full_grid.h5
   save_histories: false         # --save-histories (or true here) keeps full time histories

@@ -71,9 +71,15 @@ ligaments:
   # Joint Surg Am 89:2000; (-0.0289, 0.0404) in this frame, 22.1 mm away), against P2 (force
   # cap: the fibre slackens in flexion, as the posterior oblique ligament does) and P4b (the
   # PCL the primary restraint of the 90 deg drawer, the fibre the secondary one of the
-  # PCL-torn knee). Every other value of a row is the mapping's.
+  # PCL-torn knee). CALIBRATED insertions: ACLant's femoral end 0.5 mm posterior and 1.1 mm
+  # distal of its ACLam strands' mean (-0.02113, 0.02872), its tibial end 1.0 mm proximal of
+  # theirs (-0.00538, 0.00538), each coordinate within the span of the six strands' end
+  # points (femur x -22.3..-19.9, y 27.5..30.2 mm; tibia x -9.2..-2.6, y 4.3..6.9 mm), against
+  # P2 (near-isometry over 0-90 deg: strain range 0.057 -> 0.046, with ACLpos still slack in
+  # flexion, drop 0.067; benchmarks/calibration/scan_aclant.py). Every other value of a row
+  # is the mapping's.
   fibres:
-    ACLant:   {femur_m: [-0.02113, 0.02872], tibia_m: [-0.00538, 0.00538], stiffness_n: 4920, reference_strain: -0.0817, bundle: ACLam}
+    ACLant:   {femur_m: [-0.021627, 0.027618], tibia_m: [-0.005378, 0.006383], stiffness_n: 4920, reference_strain: -0.0817, bundle: ACLam}
     ACLpos:   {femur_m: [-0.02340, 0.02419], tibia_m: [-0.00888, 0.00512], stiffness_n: 4920, reference_strain: -0.0600, bundle: ACLpl}
     PCLant:   {femur_m: [-0.01658, 0.02326], tibia_m: [-0.03337, -0.00265], stiffness_n: 4500, reference_strain: -0.0500, bundle: PCLal}
     PCLpos:   {femur_m: [-0.01712, 0.01939], tibia_m: [-0.03616, -0.00542], stiffness_n: 1500, reference_strain: -0.0640, bundle: PCLpm}
