@@ -6,6 +6,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from kneesim.analysis.steady_state import SteadyStateTracker, first_harmonic, half_peak_to_peak
+from kneesim.exercises.nervous_leg import NervousLegSettings, _period_budget
 
 
 @settings(max_examples=50, deadline=None)
@@ -41,7 +42,5 @@ def test_tracker_needs_consecutive_agreement():
 def test_a_duration_of_whole_periods_runs_them_all(periods, frequency):
     """``max_duration_s`` = k periods written in decimal runs k periods, not k - 1 (the
     floating-point quotient 0.3 / 0.05 is 5.999999999999999)."""
-    from kneesim.exercises.nervous_leg import NervousLegSettings, _period_budget
-
     settings = NervousLegSettings(frequency, 1e-3, max_duration_s=periods / frequency)
     assert _period_budget(settings, undamped=False)[1] == periods
