@@ -206,8 +206,8 @@ def _travel_to_balance(probe: StaticProbe, femur_pose, guess) -> np.ndarray | No
     :data:`TRAVEL_STEP_MM`, at each position moved along its long axis until the femur's
     moment about the hip vanishes (the contact carries the thigh: one-dimensional, stepped
     by :data:`AXIAL_STEP_MM` and refined by Brent's method), until the tibia's moment about
-    the ankle changes sign, first in the direction it pushes the tibia, then the other way.
-    Returns the bracketed tibia pose.
+    the ankle changes sign: first in the direction in which that moment falls towards zero
+    (its slope over one step), then the other way. Returns the bracketed tibia pose.
     """
     tibia = _TravelledSeatedTibia(probe, femur_pose, guess)
     steps = int(MAX_TRAVEL_MM / TRAVEL_STEP_MM)
