@@ -86,12 +86,18 @@ def test_serial_sweep_writes_every_case(serial):
 
 
 def test_parallel_results_identical_to_serial(serial, tmp_path):
-    """Each case is a deterministic function of its inputs wherever it runs: bit for bit."""
+    """Each case is a deterministic function of its inputs wherever it runs: bit for bit.
+
+    Which of the two workers takes which case is the pool's choice: with a cold numba cache
+    the first worker to load its kernels can take all four before the other is ready, so
+    the spread over workers is not asserted here (``tests/test_watchdog.py`` keeps one
+    worker busy to make the other take the rest)."""
     path, summary = serial
     parallel = tmp_path / "parallel.h5"
     result = run_file(path, parallel, workers=2)
     assert result.executor.startswith("2 local worker processes")
-    assert len(set(read_sweep(parallel).runs["worker"])) == 2  # both workers took cases
+    workers = set(read_sweep(parallel).runs["worker"])
+    assert 1 <= len(workers) <= 2 and not workers & set(read_sweep(summary.output).runs["worker"])
     assert_same_results(parallel, summary.output)
 
 
