@@ -49,12 +49,13 @@ from kneesim.exercises.drawer import (
 from kneesim.exercises.seated import (
     AXIAL_STEP_MM,
     BRACKET_TOL_MM,
-    MAX_AXIAL_STEPS,
     MAX_TRAVEL_MM,
     POSTERIOR_ARC_SAMPLES,
     POSTERIOR_ARC_U,
     TRAVEL_STEP_MM,
     StaticProbe,
+    TravelledTibia,
+    UnbalancedAlongTibia,
 )
 from kneesim.geometry.curves import fit_circle
 from kneesim.geometry.frames import rotation, to_global, to_local
@@ -214,66 +215,32 @@ def _travel_to_balance(probe, flexion_rad, load, guess_m) -> tuple[NDArray, int]
     the residual evaluations used, or None when it does not change sign within
     :data:`MAX_TRAVEL_MM` (or the compressive balance is not bracketed on the way).
     """
-    tibia = _TravelledTibia(probe, flexion_rad, load, guess_m)
+    frame = rotation(-flexion_rad)
+    anterior, proximal = frame[:, 0], frame[:, 1]
+
+    def net_n(origin_m: NDArray) -> tuple[float, float]:
+        net = _net_force(probe, tibia_pose(flexion_rad, origin_m), load)[1]
+        return float(net @ proximal), float(net @ anterior)
+
+    tibia = TravelledTibia(guess_m, -flexion_rad, net_n, _towards_compressive_balance)
     try:
         # the residual pushes the tibia towards its equilibrium: travel that way
-        direction = 1.0 if tibia.reaction_n(0.0) > 0.0 else -1.0
-        travel_mm = march_to_root(tibia.reaction_n, 0.0, direction * TRAVEL_STEP_MM,
+        direction = 1.0 if tibia.travel_residual(0.0) > 0.0 else -1.0
+        travel_mm = march_to_root(tibia.travel_residual, 0.0, direction * TRAVEL_STEP_MM,
                                   int(MAX_TRAVEL_MM / TRAVEL_STEP_MM), BRACKET_TOL_MM)  # fmt: skip
         if travel_mm is None:
             return None
-        tibia.reaction_n(travel_mm)  # Brent's last evaluation need not be its root
-    except _Unbracketed:
+        tibia.travel_residual(travel_mm)  # Brent's last evaluation need not be its root
+    except UnbalancedAlongTibia:
         return None
     return tibia.origin_m(travel_mm), tibia.evaluations
 
 
-class _TravelledTibia:
-    """The tibia moved from a base origin along its own anterior axis [mm], each position
-    with its compressive balance along its long axis solved (kept in ``axial_mm``)."""
-
-    def __init__(self, probe, flexion_rad, load, base_m):
-        frame = rotation(-flexion_rad)
-        self.anterior, self.proximal = frame[:, 0], frame[:, 1]
-        self.probe, self.flexion_rad, self.load = probe, flexion_rad, load
-        self.base = np.asarray(base_m, dtype=float)
-        self.axial_mm = 0.0
-        self.evaluations = 0
-
-    def origin_m(self, travel_mm: float, axial_mm: float | None = None) -> NDArray:
-        axial = self.axial_mm if axial_mm is None else axial_mm
-        return self.base + (travel_mm * self.anterior + axial * self.proximal) * LENGTH_SCALE_M
-
-    def net_n(self, travel_mm: float, axial_mm: float) -> NDArray:
-        self.evaluations += 1
-        pose = tibia_pose(self.flexion_rad, self.origin_m(travel_mm, axial_mm))
-        return _net_force(self.probe, pose, self.load)[1]
-
-    def reaction_n(self, travel_mm: float) -> float:
-        """Residual force along the tibial anterior axis [N] at ``travel_mm``, balanced
-        along the tibia (the balance is searched from the last one)."""
-        self.axial_mm = self._balanced_axial_mm(travel_mm)
-        return float(self.net_n(travel_mm, self.axial_mm) @ self.anterior)
-
-    def _balanced_axial_mm(self, travel_mm: float) -> float:
-        """Axial offset [mm] with no net force along the tibia, searched from the last one.
-
-        The contact pushes the tibia distally the harder the closer it is to the femur, so
-        a positive (proximal) residual means the balance lies further proximal.
-        """
-
-        def axial_n(e: float) -> float:
-            return float(self.net_n(travel_mm, e) @ self.proximal)
-
-        step = AXIAL_STEP_MM if axial_n(self.axial_mm) > 0.0 else -AXIAL_STEP_MM
-        found = march_to_root(axial_n, self.axial_mm, step, MAX_AXIAL_STEPS, BRACKET_TOL_MM)
-        if found is None:
-            raise _Unbracketed
-        return found
-
-
-class _Unbracketed(Exception):
-    """The compressive balance of the fallback was lost on its way."""
+def _towards_compressive_balance(axial_n, axial_mm: float) -> float:
+    """Axial step [mm] towards no net force along the tibia: the contact pushes the tibia
+    distally the harder the closer it is to the femur, so a positive (proximal) residual
+    means the balance lies further proximal."""
+    return AXIAL_STEP_MM if axial_n(axial_mm) > 0.0 else -AXIAL_STEP_MM
 
 
 def _equilibrium_state(flexion_rad, load, pose, state, net, nfev, axis_m) -> LoadedTibiaState:

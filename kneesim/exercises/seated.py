@@ -10,6 +10,7 @@ and the ankle pin's reaction is the static ground reaction (target C1: 78.5 N).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import h5py
@@ -204,77 +205,90 @@ def _travel_to_balance(probe: StaticProbe, femur_pose, guess) -> np.ndarray | No
 
     The tibia is moved from ``guess`` along its own anterior axis in steps of
     :data:`TRAVEL_STEP_MM`, at each position moved along its long axis until the femur's
-    moment about the hip vanishes (the contact carries the thigh: one-dimensional, stepped
-    by :data:`AXIAL_STEP_MM` and refined by Brent's method), until the tibia's moment about
-    the ankle changes sign: first in the direction in which that moment falls towards zero
-    (its slope over one step), then the other way. Returns the bracketed tibia pose.
+    moment about the hip vanishes (the contact carries the thigh), until the tibia's moment
+    about the ankle changes sign: first in the direction in which that moment falls towards
+    zero (its slope over one step), then the other way. Returns the bracketed tibia pose.
     """
-    tibia = _TravelledSeatedTibia(probe, femur_pose, guess)
+    theta = float(guess[2])
+
+    def pin_moments_nm(origin_m: np.ndarray) -> tuple[float, float]:
+        tibia = np.array([origin_m[0], origin_m[1], theta])
+        hip, ankle = probe.moments_about({"femur": femur_pose, "tibia": tibia}, PIVOTS)
+        return float(hip), float(ankle)
+
+    tibia = TravelledTibia(guess[:2], theta, pin_moments_nm, _towards_falling_moment)
     steps = int(MAX_TRAVEL_MM / TRAVEL_STEP_MM)
     try:
-        first = np.sign(tibia.ankle_moment_nm(0.0) * tibia.ankle_slope(0.0)) or 1.0
+        here = tibia.travel_residual(0.0)
+        first = np.sign(here * (tibia.travel_residual(TRAVEL_STEP_MM) - here)) or 1.0
         for direction in (-first, first):
             tibia.axial_mm = 0.0
-            travel = march_to_root(tibia.ankle_moment_nm, 0.0, direction * TRAVEL_STEP_MM,
+            travel = march_to_root(tibia.travel_residual, 0.0, direction * TRAVEL_STEP_MM,
                                    steps, BRACKET_TOL_MM)  # fmt: skip
             if travel is not None:
-                tibia.ankle_moment_nm(travel)  # Brent's last evaluation need not be its root
-                return tibia.pose(travel)
-    except _Unbalanced:
+                tibia.travel_residual(travel)  # Brent's last evaluation need not be its root
+                return np.array([*tibia.origin_m(travel), theta])
+    except UnbalancedAlongTibia:
         return None
     return None
 
 
-class _TravelledSeatedTibia:
-    """The seated tibia moved from a base pose along its anterior axis [mm], each position
-    with the femur's moment about the hip balanced along the tibia (kept in ``axial_mm``)."""
+def _towards_falling_moment(hip_moment_nm: Callable[[float], float], axial_mm: float) -> float:
+    """Axial step [mm] towards where the femur's moment about the hip falls to zero (its
+    slope over one step; proximally, into contact, where it does not change: nothing
+    touches the femur there)."""
+    here = hip_moment_nm(axial_mm)
+    slope = hip_moment_nm(axial_mm + AXIAL_STEP_MM) - here
+    return AXIAL_STEP_MM if slope == 0.0 or (here > 0.0) != (slope > 0.0) else -AXIAL_STEP_MM
 
-    def __init__(self, probe: StaticProbe, femur_pose, base):
-        frame = rotation(float(base[2]))
+
+class TravelledTibia:
+    """The tibia moved from a base origin along its own anterior axis [mm] (the
+    displacement-controlled fallback of the static solvers), each position moved along its
+    long axis to where a residual vanishes (kept in ``axial_mm``; the next search starts
+    there).
+
+    ``residuals(origin_m)`` gives, from one evaluation at the global tibial origin [m], the
+    residual balanced along the long axis and the one whose sign change the travel looks
+    for; ``axial_step(axial_residual, axial_mm)`` the step [mm] towards the balance.
+    """
+
+    def __init__(self, base_m, theta_rad: float,
+                 residuals: Callable[[np.ndarray], tuple[float, float]],
+                 axial_step: Callable[[Callable[[float], float], float], float]):  # fmt: skip
+        frame = rotation(theta_rad)
         self.anterior, self.proximal = frame[:, 0], frame[:, 1]
-        self.probe, self.femur_pose = probe, femur_pose
-        self.base = np.asarray(base, dtype=float)
+        self.base = np.asarray(base_m, dtype=float)
+        self.residuals, self.axial_step = residuals, axial_step
         self.axial_mm = 0.0
+        self.evaluations = 0
 
-    def pose(self, travel_mm: float, axial_mm: float | None = None) -> np.ndarray:
+    def origin_m(self, travel_mm: float, axial_mm: float | None = None) -> np.ndarray:
         axial = self.axial_mm if axial_mm is None else axial_mm
         shift = (travel_mm * self.anterior + axial * self.proximal) * TRANSLATION_UNIT_M
-        return np.array([*(self.base[:2] + shift), self.base[2]])
+        return self.base + shift
 
-    def moments_nm(self, travel_mm: float, axial_mm: float) -> np.ndarray:
-        poses = {"femur": self.femur_pose, "tibia": self.pose(travel_mm, axial_mm)}
-        return self.probe.moments_about(poses, PIVOTS)
+    def travel_residual(self, travel_mm: float) -> float:
+        """The travel's residual at ``travel_mm``, balanced along the tibia first."""
 
-    def ankle_moment_nm(self, travel_mm: float) -> float:
-        """The tibia's moment about the ankle [N m] at ``travel_mm``, the femur balanced."""
-        self.axial_mm = self._balanced_axial_mm(travel_mm)
-        return float(self.moments_nm(travel_mm, self.axial_mm)[1])
+        def axial_residual(axial_mm: float) -> float:
+            return self._evaluate(travel_mm, axial_mm)[0]
 
-    def ankle_slope(self, travel_mm: float) -> float:
-        """Change of the ankle moment over one travel step, each end balanced [N m]."""
-        here = self.ankle_moment_nm(travel_mm)
-        return self.ankle_moment_nm(travel_mm + TRAVEL_STEP_MM) - here
-
-    def _balanced_axial_mm(self, travel_mm: float) -> float:
-        """Axial offset [mm] where the femur's moment about the hip vanishes, searched
-        from the last one towards where the moment falls (proximally, into contact, where
-        it does not change: nothing touches the femur there)."""
-
-        def hip_moment_nm(e: float) -> float:
-            return float(self.moments_nm(travel_mm, e)[0])
-
-        here = hip_moment_nm(self.axial_mm)
-        slope = hip_moment_nm(self.axial_mm + AXIAL_STEP_MM) - here
-        step = AXIAL_STEP_MM if slope == 0.0 or (here > 0.0) != (slope > 0.0) else -AXIAL_STEP_MM
-        found = march_to_root(hip_moment_nm, self.axial_mm, step, MAX_AXIAL_STEPS,
+        step = self.axial_step(axial_residual, self.axial_mm)
+        found = march_to_root(axial_residual, self.axial_mm, step, MAX_AXIAL_STEPS,
                               BRACKET_TOL_MM)  # fmt: skip
         if found is None:
-            raise _Unbalanced
-        return found
+            raise UnbalancedAlongTibia
+        self.axial_mm = found
+        return self._evaluate(travel_mm, found)[1]
+
+    def _evaluate(self, travel_mm: float, axial_mm: float) -> tuple[float, float]:
+        self.evaluations += 1
+        return self.residuals(self.origin_m(travel_mm, axial_mm))
 
 
-class _Unbalanced(Exception):
-    """The femur's moment about the hip was not balanced along the tibia on the way."""
+class UnbalancedAlongTibia(Exception):
+    """The balance along the tibia was not bracketed on the fallback's way."""
 
 
 def posterior_condyle_centre(knee: KneeModel) -> np.ndarray:

@@ -162,16 +162,13 @@ def excitation(t, omega, ramp):
     return s, ds, dds
 
 
-def excitation_displacement(t: np.ndarray, omega: float, ramp: float) -> np.ndarray:
-    """``s(t)`` of :func:`excitation` at many times at once (numpy), for output: the same
-    operations in the same order, so the same values."""
-    t = np.asarray(t, dtype=float)
-    e = np.ones_like(t)
-    if ramp > 0.0:
-        rising = t < ramp
-        x = t[rising] / ramp
-        e[rising] = x * x * x * (10.0 - 15.0 * x + 6.0 * x * x)
-    return e * np.sin(omega * t)
+@numba.njit(cache=True)
+def excitation_displacement(t, omega, ramp):
+    """``s(t)`` of :func:`excitation` at every time of the array ``t`` (for output)."""
+    s = np.empty(len(t))
+    for k in range(len(t)):
+        s[k] = excitation(t[k], omega, ramp)[0]
+    return s
 
 
 @numba.njit(cache=True, inline="always")

@@ -33,7 +33,7 @@ from typing import TypeVar
 from numba.core import event as numba_event
 
 from kneesim.config.limits import TIME_LIMIT_ENV
-from kneesim.errors import WatchdogStop, stopped_by_watchdog  # noqa: F401 - re-exported
+from kneesim.errors import WatchdogStop, stopped_by_watchdog
 from kneesim.output.hdf5 import mark_interrupted
 from kneesim.output.result_files import rewrite_status, space_reserve
 

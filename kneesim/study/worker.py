@@ -28,16 +28,13 @@ from typing import Any, Protocol
 import numpy as np
 
 from kneesim.config.limits import time_limit_s
+from kneesim.errors import stopped_by_watchdog
 from kneesim.exercises.registry import get_exercise
 from kneesim.model.assemble import BODY_ORDER, Fixed, assemble
 from kneesim.model.integrate import INTEGRATORS, SolverOptions, integrate
 from kneesim.model.knee import KneeModel
 from kneesim.model.record import record_details
-from kneesim.study.interrupts import (
-    stopped_by_watchdog,
-    time_limit,
-    time_limit_message,
-)
+from kneesim.study.interrupts import time_limit, time_limit_message
 
 STATUS_OK, STATUS_FAILED = "ok", "failed"
 
