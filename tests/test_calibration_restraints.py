@@ -94,17 +94,22 @@ def test_femur_mode_grows_as_the_cube_root_of_contact_stiffness():
     assert low > 34.0
 
 
-def test_aclant_scan_starts_at_the_strand_means_and_ships_within_their_span():
-    path = ROOT / "benchmarks" / "calibration" / "scan_aclant.py"
-    spec = importlib.util.spec_from_file_location("scan_aclant", path)
+@pytest.mark.parametrize("fibre", ["ACLant", "PCLant", "PCLpos"])
+def test_insertion_scan_starts_at_the_strand_means_and_ships_within_their_span(fibre):
+    path = ROOT / "benchmarks" / "calibration" / "scan_insertions.py"
+    spec = importlib.util.spec_from_file_location("scan_insertions", path)
     scan = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(scan)
     params, _, _ = load_parameter_set()
-    shipped = params.ligaments.fibres["ACLant"]
-    (femur_shift, tibia_shift) = scan.SHIPPED_SHIFTS_MM
-    np.testing.assert_allclose(scan.shifted("a", femur_shift), shipped.femur_m, atol=1e-9)
-    np.testing.assert_allclose(scan.shifted("b", tibia_shift), shipped.tibia_m, atol=1e-9)
-    assert scan.within_span("a", shipped.femur_m) and scan.within_span("b", shipped.tibia_m)
-    mapped = mapped_fibres()["ACLant"]
-    np.testing.assert_allclose(scan.shifted("a", (0.0, 0.0)), mapped.proximal_m, atol=1e-6)
-    assert not scan.within_span("a", np.add(mapped.proximal_m, (0.0, -2e-3)).tolist())
+    shipped = params.ligaments.fibres[fibre]
+    (femur_shift, tibia_shift) = scan.SHIPPED_SHIFTS_MM[fibre]
+    # to the 10 um of the mapping's printed rows, which an unshifted end keeps
+    np.testing.assert_allclose(scan.shifted(fibre, "a", femur_shift), shipped.femur_m, atol=5e-6)
+    np.testing.assert_allclose(scan.shifted(fibre, "b", tibia_shift), shipped.tibia_m, atol=5e-6)
+    assert scan.within_span(fibre, "a", shipped.femur_m)
+    assert scan.within_span(fibre, "b", shipped.tibia_m)
+    mapped = mapped_fibres()[fibre]
+    np.testing.assert_allclose(scan.shifted(fibre, "a", (0.0, 0.0)), mapped.proximal_m, atol=1e-6)
+    np.testing.assert_allclose(scan.shifted(fibre, "b", (0.0, 0.0)), mapped.distal_m, atol=1e-6)
+    # 10 mm off the mean is off every bundle's footprint
+    assert not scan.within_span(fibre, "a", np.add(mapped.proximal_m, (0.0, -1e-2)).tolist())

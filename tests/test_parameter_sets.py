@@ -33,9 +33,10 @@ REFERENCE_STRAIN_ALLOWANCE = 0.03
 #: Surg Am 89:2000), Table 5 frame [m] (docs/calibration.md): MCLoblq's femoral insertion is
 #: calibrated on the line between the mapped lenhart2015 point and this one.
 LAPRADE_POL_FEMUR_M = (-0.0289, 0.0404)
-#: Fibres whose insertions are calibrated within the span of their bundle's strand end
-#: points (docs/calibration.md; benchmarks/calibration/scan_aclant.py).
-WITHIN_STRAND_SPAN = ("ACLant",)
+#: Insertions calibrated within the span of their bundle's strand end points, by fibre:
+#: "a" the femoral end, "b" the tibial one (docs/calibration.md;
+#: benchmarks/calibration/scan_insertions.py).
+WITHIN_STRAND_SPAN = {"ACLant": "ab", "PCLant": "ab", "PCLpos": "b"}
 
 
 @pytest.mark.parametrize("name", sorted(PARAMETER_SETS))
@@ -107,11 +108,11 @@ def test_shipped_lenhart_set_is_the_mapping():
         shipped = raw["ligaments"]["fibres"][name]
         if name == "MCLoblq":
             _assert_between(shipped["femur_m"], mapped.proximal_m, LAPRADE_POL_FEMUR_M)
-        elif name in WITHIN_STRAND_SPAN:
+        elif "a" in WITHIN_STRAND_SPAN.get(name, ""):
             _assert_within_strand_span(shipped["femur_m"], mapped.bundle, "a")
         else:
             assert shipped["femur_m"] == pytest.approx(list(mapped.proximal_m), abs=5e-6)
-        if name in WITHIN_STRAND_SPAN:
+        if "b" in WITHIN_STRAND_SPAN.get(name, ""):
             _assert_within_strand_span(shipped["tibia_m"], mapped.bundle, "b")
         else:
             assert shipped["tibia_m"] == pytest.approx(list(mapped.distal_m), abs=5e-6)

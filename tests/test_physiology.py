@@ -1,8 +1,6 @@
 """The default knee behaves like a knee: physiological targets P1-P4 (docs/physiology.md).
 
-Asserted as properties of the default parameter set. The part of P2 the default knee is
-known to miss (the PCLpos-PCLant order at full extension; docs/calibration.md says why) is
-asserted as far as it holds, so a change that makes it worse fails too.
+Asserted as properties of the default parameter set.
 """
 
 import json
@@ -13,10 +11,6 @@ import pytest
 
 from kneesim.study.check import check_physiology
 
-#: Bound of the known miss [-]: PCLant's strain at full extension less PCLpos's (now
-#: 0.020; P2 asks for below 0) with a margin, so that a regression is caught
-#: (docs/calibration.md has the figures).
-PCL_ORDER_GAP_MAX = 0.03
 #: P2's force cap [N] (physiological-targets.md).
 FLEXION_FORCE_MAX_N = 150.0
 
@@ -33,19 +27,17 @@ def test_p1_seated_knee_is_not_clamped(targets):
     assert p1.figures["contact_force_n"] <= 200.0
 
 
-def test_p2_bundle_functions_that_hold(targets):
-    parts = targets["P2"].figures["parts"]
+def test_p2_bundle_functions(targets):
+    p2 = targets["P2"]
+    assert p2.passed, p2.value
+    parts = p2.figures["parts"]
     assert parts["ACLant isometric"]
     assert parts["ACLpos slackens"]
     assert parts["PCLant tightens"]
     assert parts["LCL, PSCAP slacken"]
-
-
-def test_p2_known_miss_does_not_get_worse(targets):
-    figures = targets["P2"].figures
-    pclant, pclpos = figures["pclant_strain_0"], figures["pclpos_strain_0"]
-    assert pclant - pclpos <= PCL_ORDER_GAP_MAX
-    assert figures["max_force_n"] <= FLEXION_FORCE_MAX_N
+    # the posteromedial bundle the tighter of the two at full extension
+    assert p2.figures["pclpos_strain_0"] > p2.figures["pclant_strain_0"]
+    assert p2.figures["max_force_n"] <= FLEXION_FORCE_MAX_N
 
 
 def test_p3_contact_rolls_back_within_bounds(targets):

@@ -76,13 +76,19 @@ ligaments:
   # theirs (-0.00538, 0.00538), each coordinate within the span of the six strands' end
   # points (femur x -22.3..-19.9, y 27.5..30.2 mm; tibia x -9.2..-2.6, y 4.3..6.9 mm), against
   # P2 (near-isometry over 0-90 deg: strain range 0.057 -> 0.046, with ACLpos still slack in
-  # flexion, drop 0.067; benchmarks/calibration/scan_aclant.py). Every other value of a row
-  # is the mapping's.
+  # flexion, drop 0.067). PCLant's femoral end 1.2 mm distal of its PCLal strands' mean
+  # (-0.01658, 0.02326) and its tibial end 1.0 mm posterior and 3.2 mm proximal of theirs
+  # (-0.03337, -0.00265); PCLpos's tibial end 1.2 mm distal of its PCLpm strands' mean
+  # (-0.03616, -0.00542); each coordinate within the span of the five strands' end points
+  # (PCLal femur y 21.8..25.6 mm, tibia x -35.2..-31.2, y -4.9..0.9 mm; PCLpm tibia y
+  # -6.9..-3.1 mm), against P2 (PCLpos the tighter at full extension: strain -0.140 against
+  # PCLant's -0.145, where the strands' means gave -0.145 against -0.125). Both
+  # benchmarks/calibration/scan_insertions.py. Every other value of a row is the mapping's.
   fibres:
     ACLant:   {femur_m: [-0.021627, 0.027618], tibia_m: [-0.005378, 0.006383], stiffness_n: 4920, reference_strain: -0.0817, bundle: ACLam}
     ACLpos:   {femur_m: [-0.02340, 0.02419], tibia_m: [-0.00888, 0.00512], stiffness_n: 4920, reference_strain: -0.0600, bundle: ACLpl}
-    PCLant:   {femur_m: [-0.01658, 0.02326], tibia_m: [-0.03337, -0.00265], stiffness_n: 4500, reference_strain: -0.0500, bundle: PCLal}
-    PCLpos:   {femur_m: [-0.01712, 0.01939], tibia_m: [-0.03616, -0.00542], stiffness_n: 1500, reference_strain: -0.0640, bundle: PCLpm}
+    PCLant:   {femur_m: [-0.016578, 0.022064], tibia_m: [-0.034374, 0.000552], stiffness_n: 4500, reference_strain: -0.0500, bundle: PCLal}
+    PCLpos:   {femur_m: [-0.01712, 0.01939], tibia_m: [-0.036158, -0.006622], stiffness_n: 1500, reference_strain: -0.0640, bundle: PCLpm}
     LCL:      {femur_m: [-0.02230, 0.03118], tibia_m: [-0.03402, -0.02420], stiffness_n: 2400, reference_strain: 0.0600, bundle: LCL}
     MCLant:   {femur_m: [-0.01897, 0.03871], tibia_m: [-0.01105, -0.03839], stiffness_n: 3000, reference_strain: 0.0388, bundle: MCLs}
     MCLdeep:  {femur_m: [-0.02013, 0.02825], tibia_m: [-0.01858, -0.00580], stiffness_n: 2500, reference_strain: 0.0160, bundle: MCLd}
