@@ -1,10 +1,12 @@
-"""The compiled integrators' building blocks: the small dense LU of the Rosenbrock step."""
+"""Solver building blocks: the small dense LU of the Rosenbrock step, and the stepping root
+search of the static solvers' displacement-controlled fallbacks."""
 
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from kneesim.solvers.bracket import march_to_root
 from kneesim.solvers.rosenbrock23 import lu_factor, lu_solve
 
 
@@ -46,3 +48,28 @@ def test_identity_plus_small_matrix(n):
     x = b.copy()
     lu_solve(lu, pivots, x)
     np.testing.assert_allclose(x, np.linalg.solve(w, b), rtol=1e-12)
+
+
+def test_march_to_root_brackets_a_crossing_beyond_the_first_steps():
+    # f = x - 1.3 from 0 in steps of 0.25: the sign changes between 1.25 and 1.5
+    calls = []
+
+    def f(x):
+        calls.append(x)
+        return x - 1.3
+
+    assert march_to_root(f, 0.0, 0.25, 10, 1e-12) == pytest.approx(1.3, abs=1e-12)
+    assert max(calls) <= 1.5  # no step beyond the bracketing one
+
+
+def test_march_to_root_steps_either_way_and_gives_up_on_a_flat_residual():
+    assert march_to_root(lambda x: x + 0.6, 0.0, -0.25, 10, 1e-12) == pytest.approx(-0.6)
+    assert march_to_root(lambda x: 1.0, 0.0, 0.25, 10, 1e-12) is None
+
+
+def test_march_to_root_returns_a_step_that_lands_on_the_root():
+    # the residual touches zero at 0.5 and turns back (a flat-bottomed, non-crossing root)
+    def touching(x):
+        return -((x - 0.5) ** 2)
+
+    assert march_to_root(touching, 0.0, 0.25, 10, 1e-12) == 0.5

@@ -1,5 +1,6 @@
-"""Output of the calibration scans: one JSON line per variant, on stdout and appended to a
-file, so that an interrupted scan keeps what it measured."""
+"""Shared by the calibration scans: their output, one JSON line per variant, on stdout and
+appended to a file, so that an interrupted scan keeps what it measured; and their comma
+lists of values on the command line."""
 
 from __future__ import annotations
 
@@ -13,3 +14,8 @@ def emit(record: dict, out: str | None) -> None:
     if out:
         with open(out, "a", encoding="utf-8") as handle:
             handle.write(line + "\n")
+
+
+def float_list(text: str) -> list[float]:
+    """A command-line comma list of numbers (``"0,-0.5,1"``)."""
+    return [float(v) for v in text.split(",") if v.strip()]

@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from jsonl import emit  # noqa: E402 - the sibling scripts' output and grading
+from jsonl import emit, float_list  # noqa: E402 - the sibling scripts' output and grading
 from scan_mcloblq import grade  # noqa: E402
 
 from kneesim.config.settings import parse_settings  # noqa: E402
@@ -63,15 +63,11 @@ def within_span(fibre: str, end: str, point: list[float]) -> bool:
     return bool(np.all(xy.min(axis=0) <= point) and np.all(np.asarray(point) <= xy.max(axis=0)))
 
 
-def _floats(text: str) -> list[float]:
-    return [float(v) for v in text.split(",") if v.strip()]
-
-
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--fibre", required=True, choices=sorted(FIBRE_BUNDLES))
     for name in ("femur-dx-mm", "femur-dy-mm", "tibia-dx-mm", "tibia-dy-mm"):
-        parser.add_argument(f"--{name}", type=_floats, default=[0.0],
+        parser.add_argument(f"--{name}", type=float_list, default=[0.0],
                             help="comma list of shifts from the strands' mean [mm]")  # fmt: skip
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="extra override for every variant (value as YAML)")  # fmt: skip

@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from jsonl import emit  # noqa: E402 - the calibration scripts' output
+from jsonl import emit, float_list  # noqa: E402 - the calibration scripts' output
 
 from kneesim.config.settings import parse_settings
 from kneesim.errors import KneesimUserError, SolverFailure
@@ -100,15 +100,11 @@ def grade(overrides: dict, side_to_side: bool = False) -> dict:
     return out
 
 
-def _floats(text: str) -> list[float]:
-    return [float(v) for v in text.split(",") if v.strip()]
-
-
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--shift-mm", type=_floats, required=True,
+    parser.add_argument("--shift-mm", type=float_list, required=True,
                         help="comma list of shifts along the line [mm]")  # fmt: skip
-    parser.add_argument("--reference-strain", type=_floats, default=[0.0298],
+    parser.add_argument("--reference-strain", type=float_list, default=[0.0298],
                         help="comma list of MCLoblq reference strains [-]")  # fmt: skip
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="extra override for every variant (value as YAML)")  # fmt: skip

@@ -48,11 +48,9 @@ from kneesim.exercises.drawer import (
 )
 from kneesim.exercises.seated import (
     AXIAL_STEP_MM,
-    BRACKET_TOL_MM,
     MAX_TRAVEL_MM,
     POSTERIOR_ARC_SAMPLES,
     POSTERIOR_ARC_U,
-    TRAVEL_STEP_MM,
     StaticProbe,
     TravelledTibia,
     UnbalancedAlongTibia,
@@ -60,7 +58,6 @@ from kneesim.exercises.seated import (
 from kneesim.geometry.curves import fit_circle
 from kneesim.geometry.frames import rotation, to_global, to_local
 from kneesim.model.knee import KneeModel
-from kneesim.solvers.bracket import march_to_root
 
 #: Solver unknowns are tibial translations in millimetres, so LM steps are well scaled.
 LENGTH_SCALE_M = 1e-3
@@ -225,15 +222,10 @@ def _travel_to_balance(probe, flexion_rad, load, guess_m) -> tuple[NDArray, int]
     tibia = TravelledTibia(guess_m, -flexion_rad, net_n, _towards_compressive_balance)
     try:
         # the residual pushes the tibia towards its equilibrium: travel that way
-        direction = 1.0 if tibia.travel_residual(0.0) > 0.0 else -1.0
-        travel_mm = march_to_root(tibia.travel_residual, 0.0, direction * TRAVEL_STEP_MM,
-                                  int(MAX_TRAVEL_MM / TRAVEL_STEP_MM), BRACKET_TOL_MM)  # fmt: skip
-        if travel_mm is None:
-            return None
-        tibia.travel_residual(travel_mm)  # Brent's last evaluation need not be its root
+        origin = tibia.travel_to_root(1.0 if tibia.travel_residual(0.0) > 0.0 else -1.0)
     except UnbalancedAlongTibia:
         return None
-    return tibia.origin_m(travel_mm), tibia.evaluations
+    return None if origin is None else (origin, tibia.evaluations)
 
 
 def _towards_compressive_balance(axial_n, axial_mm: float) -> float:

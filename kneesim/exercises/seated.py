@@ -217,17 +217,14 @@ def _travel_to_balance(probe: StaticProbe, femur_pose, guess) -> np.ndarray | No
         return float(hip), float(ankle)
 
     tibia = TravelledTibia(guess[:2], theta, pin_moments_nm, _towards_falling_moment)
-    steps = int(MAX_TRAVEL_MM / TRAVEL_STEP_MM)
     try:
         here = tibia.travel_residual(0.0)
         first = np.sign(here * (tibia.travel_residual(TRAVEL_STEP_MM) - here)) or 1.0
         for direction in (-first, first):
             tibia.axial_mm = 0.0
-            travel = march_to_root(tibia.travel_residual, 0.0, direction * TRAVEL_STEP_MM,
-                                   steps, BRACKET_TOL_MM)  # fmt: skip
-            if travel is not None:
-                tibia.travel_residual(travel)  # Brent's last evaluation need not be its root
-                return np.array([*tibia.origin_m(travel), theta])
+            origin = tibia.travel_to_root(direction)
+            if origin is not None:
+                return np.array([*origin, theta])
     except UnbalancedAlongTibia:
         return None
     return None
@@ -281,6 +278,18 @@ class TravelledTibia:
             raise UnbalancedAlongTibia
         self.axial_mm = found
         return self._evaluate(travel_mm, found)[1]
+
+    def travel_to_root(self, direction: float) -> np.ndarray | None:
+        """The global tibial origin [m] where the travel's residual vanishes, travelling
+        from the base in ``direction`` (+1 anterior, -1 posterior) in steps of
+        :data:`TRAVEL_STEP_MM`, balanced along the tibia there; None when the residual does
+        not change sign within :data:`MAX_TRAVEL_MM`."""
+        travel = march_to_root(self.travel_residual, 0.0, direction * TRAVEL_STEP_MM,
+                               int(MAX_TRAVEL_MM / TRAVEL_STEP_MM), BRACKET_TOL_MM)  # fmt: skip
+        if travel is None:
+            return None
+        self.travel_residual(travel)  # Brent's last evaluation need not be its root
+        return self.origin_m(travel)
 
     def _evaluate(self, travel_mm: float, axial_mm: float) -> tuple[float, float]:
         self.evaluations += 1

@@ -416,17 +416,17 @@ def _place_cases(f: h5py.File, layout: SweepLayout, rows: list[int], reused: boo
     runs["reused"][...] = reused_column
     at = tuple(np.array([layout.case_index(i)[d] for i in rows])
                for d in range(len(layout.full_shape)))  # fmt: skip
-    for name, _, _ in GRID_VARIABLES:
+
+    def scatter(name: str, values) -> None:
         grid = f[name][...]
-        grid[at] = runs[name][...][rows]
+        grid[at] = values
         f[name][...] = grid
-    steady = f["steady_state_reached"][...]
-    steady[at] = runs["steady_state_reached"][...][rows].astype(int)
-    f["steady_state_reached"][...] = steady
-    status = f["status"][...]
+
+    for name, _, _ in GRID_VARIABLES:
+        scatter(name, runs[name][...][rows])
+    scatter("steady_state_reached", runs["steady_state_reached"][...][rows].astype(int))
     labels = runs["status"].asstr()[...]
-    status[at] = [STATUS_CODES[labels[i]] for i in rows]
-    f["status"][...] = status
+    scatter("status", [STATUS_CODES[labels[i]] for i in rows])
     for i in rows:
         c, m, _ = (int(x) for x in layout.case_grid_index[i])
         g = f["cases"][layout.case_ids[i]]

@@ -24,6 +24,8 @@ def march_to_root(f: Callable[[float], float], x0: float, step: float, max_steps
     for _ in range(max_steps):
         ahead = x + step
         f_ahead = f(ahead)
+        if f_ahead == 0.0:
+            return ahead
         if (f_ahead > 0.0) != (fx > 0.0):
             return brentq(f, min(x, ahead), max(x, ahead), xtol=xtol)
         x, fx = ahead, f_ahead
