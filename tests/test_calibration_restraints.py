@@ -10,6 +10,9 @@
   as the cube root of the contact stiffness (area law F = k A on a curved profile, A ~
   delta^(3/2), so dF/d(delta) ~ k^(2/3) F^(1/3)), which is why the thesis's 32-37 Hz lie
   below what cartilage in the published range allows.
+* A compliant hip cannot lower that mode: freeing the hip vertically (the lumped model of
+  ``benchmarks/calibration/hip_compliance.py``) leaves the pinned frequency between the two
+  new modes (Rayleigh's interlacing), and a heavy upper body gives the pin back.
 """
 
 import importlib.util
@@ -40,9 +43,10 @@ CONTACT_LOW_N_PER_M2, CONTACT_HIGH_N_PER_M2 = 0.6e8, 4.0e8
 CUBE_ROOT_SLOPE_BAND = (0.25, 0.40)
 
 
-def _scan_module():
-    path = ROOT / "benchmarks" / "calibration" / "scan_mcloblq.py"
-    spec = importlib.util.spec_from_file_location("scan_mcloblq", path)
+def _calibration_script(name="scan_mcloblq"):
+    """A script of benchmarks/calibration, imported as a module."""
+    path = ROOT / "benchmarks" / "calibration" / f"{name}.py"
+    spec = importlib.util.spec_from_file_location(name, path)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
@@ -62,7 +66,7 @@ def test_pcl_torn_drawer_is_held_by_mcloblq_alone(knee):
 
 
 def test_scan_line_runs_from_the_mapped_insertion_to_the_laprade_origin():
-    scan = _scan_module()
+    scan = _calibration_script()
     params, _, _ = load_parameter_set()
     shipped = params.ligaments.fibres["MCLoblq"].femur_m
     np.testing.assert_allclose(scan.insertion_at(scan.SHIPPED_SHIFT_MM), shipped, atol=1e-9)
@@ -113,3 +117,28 @@ def test_insertion_scan_starts_at_the_strand_means_and_ships_within_their_span(f
     np.testing.assert_allclose(scan.shifted(fibre, "b", (0.0, 0.0)), mapped.distal_m, atol=1e-6)
     # 10 mm off the mean is off every bundle's footprint
     assert not scan.within_span(fibre, "a", np.add(mapped.proximal_m, (0.0, -1e-2)).tolist())
+
+
+#: Lumped thigh of the default knee (Winter segments): mass [kg], hip to CoM and to the
+#: knee centre [m], inertia about the CoM [kg m^2]; a knee stiffness at the knee [N/m].
+THIGH = (7.65, 0.186, 0.429, 0.146)
+KNEE_STIFFNESS_N_PER_M = 3.96e5
+
+
+@pytest.mark.parametrize("seat_hz", [0.5, 5.0, 50.0, 500.0])
+@pytest.mark.parametrize("upper_mass_kg", [0.0, 10.0, 51.9])
+def test_a_compliant_hip_only_raises_the_femur_mode(seat_hz, upper_mass_kg):
+    hip = _calibration_script("hip_compliance")
+    m, a, length, inertia = THIGH
+    pinned = np.sqrt(KNEE_STIFFNESS_N_PER_M * length**2 / (inertia + m * a * a)) / (2 * np.pi)
+    seat = max(upper_mass_kg, 1.0) * (2 * np.pi * seat_hz) ** 2
+    assert hip.femur_mode_hz(*THIGH, KNEE_STIFFNESS_N_PER_M, upper_mass_kg, seat) >= pinned
+
+
+def test_a_heavy_upper_body_gives_the_pinned_hip_back():
+    hip = _calibration_script("hip_compliance")
+    m, a, length, inertia = THIGH
+    pinned = np.sqrt(KNEE_STIFFNESS_N_PER_M * length**2 / (inertia + m * a * a)) / (2 * np.pi)
+    heavy = 1e6  # kg, on a 5 Hz seat
+    mode = hip.femur_mode_hz(*THIGH, KNEE_STIFFNESS_N_PER_M, heavy, heavy * (2 * np.pi * 5) ** 2)
+    assert mode == pytest.approx(pinned, rel=1e-5)

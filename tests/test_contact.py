@@ -26,16 +26,22 @@ from shapely.geometry import LineString, Point, Polygon
 
 from kneesim.forces.contact import (
     CHUNK_SEGMENTS,
+    CROSSING_NEWTON_ITERATIONS,
     DEFAULT_N_COARSE,
     FIELD_AREA,
     MAX_REGIONS,
     MIN_N_COARSE,
     POLYNOMIAL_DEGREE,
     REGION_FIELDS,
+    ROOT_RESIDUAL_TOL_M,
     ChunkPolynomial,
     ContactCurve,
     CurveArrays,
     OverlapRegion,
+    _chords_within,
+    _classify_vertex,
+    _crossing_newton,
+    _find_root,
     evaluate_chunked,
     overlap,
     overlap_regions,
@@ -392,6 +398,97 @@ def test_bounding_circles_enclose_the_true_curve(name):
     chunk = np.minimum(segment // CHUNK_SEGMENTS, prepared.chunk_radius.size - 1)
     reach = np.hypot(*(points - prepared.chunk_centre[chunk]).T)
     assert np.all(reach <= prepared.chunk_radius[chunk])
+
+
+@pytest.mark.parametrize("name", ["femur", "tibia", "ripple"])
+def test_chord_deviations_bound_the_true_curve(name):
+    """Each segment and chunk of the outline lies within its deviation of its chord."""
+    prepared, curve = PREPARED[name], SOURCE[name]
+    n_segments = prepared.n_coarse - 1
+    u = np.linspace(0.0, 1.0, n_segments * 200 + 1)
+    points = curve.local_points(u)
+    segment = np.minimum((u * n_segments).astype(int), n_segments - 1)
+    chunk = np.minimum(segment // CHUNK_SEGMENTS, prepared.chunk_radius.size - 1)
+    last_vertex = np.minimum((chunk + 1) * CHUNK_SEGMENTS, n_segments)
+    for first, last, deviation in (
+        (segment, segment + 1, prepared.segment_deviation[segment]),
+        (chunk * CHUNK_SEGMENTS, last_vertex, prepared.chunk_deviation[chunk]),
+    ):
+        distance = [
+            LineString(prepared.vertex_xy[[i, j]]).distance(Point(p))
+            for i, j, p in zip(first, last, points, strict=True)
+        ]
+        assert np.all(np.array(distance) <= deviation)
+    # and the bound is tight: a segment's deviation is not the size of its circle
+    assert np.median(prepared.segment_deviation) < 0.1 * np.median(prepared.segment_radius)
+
+
+SEGMENT_COORDINATE = st.floats(-1e-3, 1e-3, allow_subnormal=False)
+
+
+@settings(max_examples=500, deadline=None)
+@given(points=st.lists(SEGMENT_COORDINATE, min_size=8, max_size=8),
+       reach=st.floats(0.0, 5e-4))  # fmt: skip
+def test_chord_test_matches_the_distance_of_the_segments(points, reach):
+    """``_chords_within`` says whether two segments come within ``reach``, as shapely's
+    distance of the two line strings does (cases within rounding of the reach are skipped)."""
+    p0x, p0y, p1x, p1y, q0x, q0y, q1x, q1y = points
+    assume(min(np.hypot(p1x - p0x, p1y - p0y), np.hypot(q1x - q0x, q1y - q0y)) > 1e-9)
+    distance = LineString([(p0x, p0y), (p1x, p1y)]).distance(LineString([(q0x, q0y), (q1x, q1y)]))
+    assume(abs(distance - reach) > 1e-15)
+    assert _chords_within(p0x, p0y, p1x, p1y, q0x, q0y, q1x, q1y, reach) == (distance <= reach)
+
+
+def _brackets(name_a, pose_a, name_b, pose_b):
+    """The brackets of A's segments whose vertices' signed distances to B change sign, with
+    the kernel's vertex classifications and ``rel`` (A's frame in B's frame)."""
+    a, b = PREPARED[name_a].arrays, PREPARED[name_b].arrays
+    dtheta = pose_a[2] - pose_b[2]
+    gx, gy = pose_a[0] - pose_b[0], pose_a[1] - pose_b[1]
+    cb, sb = np.cos(pose_b[2]), np.sin(pose_b[2])
+    rel = (np.cos(dtheta), np.sin(dtheta), cb * gx + sb * gy, -sb * gx + cb * gy)
+    n_b = b.vertex_u.size
+    classes = [_classify_vertex(i, int(i * (n_b - 1) / (a.vertex_u.size - 1)), rel, a, b)
+               for i in range(a.vertex_u.size)]  # fmt: skip
+    pairs = [(left, right) for left, right in zip(classes[:-1], classes[1:], strict=True)
+             if left[0] == right[0] == 1 and (left[3] < 0.0) != (right[3] < 0.0)]  # fmt: skip
+    return pairs, rel, a, b
+
+
+@pytest.mark.parametrize("depth", [1e-5, 1e-4, 1e-3])
+@pytest.mark.parametrize("theta", [-0.2, 0.0, 0.3])
+def test_simultaneous_newton_finds_the_bracketed_search_s_intersection(depth, theta):
+    """Each crossing found by Newton in ``(u, v)`` at once is the one the bracketed search on
+    the signed distance finds, to rounding, and lies on both outlines. (Shallower lenses have
+    both ends in one segment; the shapely oracle covers them.)"""
+    pose_a, pose_b = _placed_pair("femur", "tibia", theta, 0.0, depth, 0.0, np.zeros(2))
+    pairs, rel, a, b = _brackets("femur", pose_a, "tibia", pose_b)
+    assert len(pairs) == 2
+    for (_, ua, va, ga, _), (_, ub, vb, gb, _) in pairs:
+        fraction = ga / (ga - gb)
+        ok, u, v, px, py = _crossing_newton(ua, ub, ua + (ub - ua) * fraction,
+                                            va + (vb - va) * fraction, rel, a.polynomial,
+                                            b.polynomial)  # fmt: skip
+        ok_ref, _, _, px_ref, py_ref = _find_root(ua, ga, ub, gb, va, rel, a.polynomial,
+                                                  b.material_side, b.polynomial)  # fmt: skip
+        assert ok and ok_ref
+        assert np.hypot(px - px_ref, py - py_ref) < 1e-13
+        on_b = to_global(pose_b, PREPARED["tibia"].local_points([v])[0])
+        on_a = to_global(pose_a, PREPARED["femur"].local_points([u])[0])
+        assert np.hypot(*(on_a - on_b)) < 1e-13
+        assert np.hypot(*(to_global(pose_b, [px, py]) - on_b)) <= 2 * ROOT_RESIDUAL_TOL_M
+
+
+def test_simultaneous_newton_gives_up_where_there_is_no_crossing():
+    """A bracket without a crossing (the outlines apart) is left to the bracketed search:
+    Newton leaves the bracket or runs out of its steps instead of returning a point."""
+    pose_a, pose_b = _placed_pair("femur", "tibia", 0.0, 0.0, 1e-4, 0.0, np.zeros(2))
+    pairs, rel, a, b = _brackets("femur", pose_a, "tibia", pose_b)
+    (_, ua, va, _, _), (_, ub, _, _, _) = pairs[0]
+    lifted = (rel[0], rel[1], rel[2], rel[3] + 1e-3)  # A moved 1 mm out of B
+    ok, *_ = _crossing_newton(ua, ub, 0.5 * (ua + ub), va, lifted, a.polynomial, b.polynomial)
+    assert not ok
+    assert CROSSING_NEWTON_ITERATIONS >= 4
 
 
 def test_kernel_fills_rows_and_returns_their_count():

@@ -24,11 +24,17 @@ Exact evaluation (instead of the thesis's coarse and 100,000-point meshes, polyf
 --------------------------------------------------------------------------------------------
 *Culling.* Each outline is cut into ``n_coarse - 1`` segments at ``u_i = i / (n_coarse - 1)``
 and into chunks of :data:`CHUNK_SEGMENTS` segments. Every segment and chunk carries a circle
-that encloses the true curve over its ``u`` range, not only its vertices (sized at preparation
-from dense samples plus a safe bound on the curve between samples). A segment of A can meet B
-only if its circle meets the circle of a segment of B inside a chunk of B whose circle meets
-A's chunk; all other segments are skipped, so a call costs O(segments near the contact), not
-O(n^2).
+that encloses the true curve over its ``u`` range, not only its vertices, and a bound on the
+curve's distance from the piece's chord (its first to its last vertex): a few micrometres for
+a default segment, a fraction of a millimetre for a chunk (both sized at preparation from
+dense samples plus a safe bound on the curve between samples). Two pieces of A and B can
+share a point only if their circles meet and their chords come within the sum of their
+deviations. A segment of A is active if it passes that test with a segment of B inside a
+chunk of B that passes it with A's segment and with A's chunk; all other segments are
+skipped. The active segments are those that cross B, or run within micrometres of it: about
+two per call on the seated knee, where the circles alone let through sixteen (the whole
+stretch where the conforming outlines are within a millimetre). A call costs O(segments near
+the contact), not O(n^2).
 All work is done in B's local frame: only A's circle centres and vertices are transformed.
 
 *Intersections.* At both vertices of an active segment of A the signed distance ``g(u)`` from
@@ -40,8 +46,10 @@ the outlines) is located by Newton on ``g' = 0``; if ``g`` changes class there, 
 holds two intersections, bracketed on either side. This is what makes onset continuous: at
 first contact both intersections are born together at the tangency, however small the lens,
 so the area grows from exactly zero (``A ~ depth^1.5``) and no crossing is missed. Each
-bracket is refined by bracketed Newton on ``g(u) = 0`` on the true polynomials, ending with
-``P_A(u) = P_B(v)`` to ~1e-15 m. Brackets are disjoint, so no intersection is found twice.
+bracket is refined by Newton on ``P_A(u) = P_B(v)`` in both parameters at once, from the
+secant point, to ~1e-15 m (one evaluation of each curve per step); where that leaves the
+bracket or does not converge (near a tangency), by bracketed Newton on ``g(u) = 0``, which
+projects onto B at each step. Brackets are disjoint, so no intersection is found twice.
 
 *Accuracy of evaluation.* The degree-10 monomial coefficients reach several hundred while
 ``X(u)`` is ~0.05 m, so evaluation in the monomial basis loses ~1e-13 m to cancellation. Each
@@ -152,6 +160,10 @@ TURN_STEP_TOL_M = 1e-13
 exact to second order)."""
 MAX_ROOT_ITERATIONS = 80
 """Bisection fallback halves a 1 mm bracket to 1e-14 m in ~37 steps; Newton needs ~4."""
+CROSSING_NEWTON_ITERATIONS = 8
+"""Steps of the simultaneous Newton of an intersection from its secant point: it converges
+quadratically, in 3-4 steps, where the outlines cross at an angle; one that needs more is
+near a tangency and is left to the bracketed search."""
 
 FOOT_FAILED = 0
 """Foot-point status: Newton did not converge."""
@@ -206,8 +218,14 @@ class ContactCurve:
         ``dP/du`` at ``vertex_u`` [m per unit u].
     segment_centre, segment_radius : (n - 1, 2), (n - 1,) arrays
         Circles enclosing the true curve over each segment ``[u_i, u_i+1]`` [m].
+    segment_deviation : (n - 1,) array
+        Bound on the distance of the true curve over each segment from the segment's chord
+        ``vertex_xy[i] -> vertex_xy[i + 1]`` [m] (a few micrometres on the default outlines).
     chunk_centre, chunk_radius : (m, 2), (m,) arrays
         Circles enclosing the true curve over each chunk of :data:`CHUNK_SEGMENTS` segments [m].
+    chunk_deviation : (m,) array
+        Bound on the distance of the true curve over each chunk from the chunk's chord
+        (between its first and last vertex) [m].
     taylor_u0 : (m,) array
         Expansion parameter of each chunk (middle of its ``u`` range) [-].
     taylor_x, taylor_y : (m, 3, 11) arrays
@@ -223,8 +241,10 @@ class ContactCurve:
     vertex_tangent: NDArray[np.float64]
     segment_centre: NDArray[np.float64]
     segment_radius: NDArray[np.float64]
+    segment_deviation: NDArray[np.float64]
     chunk_centre: NDArray[np.float64]
     chunk_radius: NDArray[np.float64]
+    chunk_deviation: NDArray[np.float64]
     taylor_u0: NDArray[np.float64]
     taylor_x: NDArray[np.float64]
     taylor_y: NDArray[np.float64]
@@ -379,6 +399,33 @@ def _bounding_circle(
     return centre, extent + gap + CIRCLE_RADIUS_PAD_M
 
 
+def _chord_deviations(
+    evaluate: Callable[[ArrayLike], tuple[NDArray[np.float64], NDArray[np.float64]]],
+    u_lo: ArrayLike,
+    u_hi: ArrayLike,
+    n_segments: int,
+) -> NDArray[np.float64]:
+    """Bounds [m] on the distance of the true curve over each ``[u_lo, u_hi]`` from its chord
+    (pieces of ``n_segments`` segments each).
+
+    The distance from the chord is convex along a straight line, so over the polyline of
+    dense samples it is largest at a sample; the curve lies within ``du^2 max|P''| / 8`` of
+    that polyline (the error of linear interpolation), which is added with the safety factor
+    of :func:`_bounding_circle` (``|P''|`` from the samples' tangents).
+    """
+    fraction = np.linspace(0.0, 1.0, n_segments * CIRCLE_SAMPLES_PER_SEGMENT + 1)
+    u_lo, u_hi = np.asarray(u_lo, dtype=float), np.asarray(u_hi, dtype=float)
+    u = u_lo[:, None] + (u_hi - u_lo)[:, None] * fraction  # (pieces, samples)
+    du = (u_hi - u_lo) * fraction[1]
+    points, tangents = evaluate(u)
+    start, chord = points[:, :1], points[:, -1:] - points[:, :1]
+    along = np.clip(np.sum((points - start) * chord, axis=-1) / np.sum(chord * chord, axis=-1),
+                    0.0, 1.0)  # fmt: skip
+    distance = np.max(np.linalg.norm(points - start - along[..., None] * chord, axis=-1), axis=1)
+    second = np.max(np.linalg.norm(np.diff(tangents, axis=1), axis=-1), axis=1) / du
+    return distance + CIRCLE_GAP_SAFETY * du * du * second / 8.0 + CIRCLE_RADIUS_PAD_M
+
+
 def _read_only(array: ArrayLike) -> NDArray[np.float64]:
     """C-contiguous float64 copy that cannot be written to."""
     out = np.ascontiguousarray(array, dtype=np.float64)
@@ -433,10 +480,11 @@ def _prepared(name: str, x_bytes: bytes, y_bytes: bytes, material_side: int,
         return evaluate_chunked(taylor_u0, taylor_x, taylor_y, n_coarse, u)
 
     vertex_xy, vertex_tangent = evaluate(vertex_u)
-    segments = [
-        _bounding_circle(evaluate, vertex_u[i], vertex_u[i + 1], 1) for i in range(n_coarse - 1)
-    ]
-    chunks = [_bounding_circle(evaluate, vertex_u[lo], vertex_u[hi], hi - lo) for lo, hi in bounds]
+    # (u range, segments) of each segment and of each chunk
+    segment_spans = [(vertex_u[i], vertex_u[i + 1], 1) for i in range(n_coarse - 1)]
+    chunk_spans = [(vertex_u[lo], vertex_u[hi], hi - lo) for lo, hi in bounds]
+    segments = [_bounding_circle(evaluate, *span) for span in segment_spans]
+    chunks = [_bounding_circle(evaluate, *span) for span in chunk_spans]
     return ContactCurve(
         name=name,
         material_side=float(material_side),
@@ -445,8 +493,14 @@ def _prepared(name: str, x_bytes: bytes, y_bytes: bytes, material_side: int,
         vertex_tangent=_read_only(vertex_tangent),
         segment_centre=_read_only([c for c, _ in segments]),
         segment_radius=_read_only([r for _, r in segments]),
+        segment_deviation=_read_only(
+            _chord_deviations(evaluate, vertex_u[:-1], vertex_u[1:], n_segments=1)
+        ),
         chunk_centre=_read_only([c for c, _ in chunks]),
         chunk_radius=_read_only([r for _, r in chunks]),
+        chunk_deviation=_read_only(
+            [_chord_deviations(evaluate, [lo], [hi], n)[0] for lo, hi, n in chunk_spans]
+        ),
         taylor_u0=_read_only(taylor_u0),
         taylor_x=_read_only(taylor_x),
         taylor_y=_read_only(taylor_y),
@@ -638,6 +692,55 @@ def _find_root(ua, ga, ub, gb, v, rel, poly_a, side_b, poly_b):
 
 
 @numba.njit(**_JIT)
+def _crossing_newton(lo, hi, u, v, rel, poly_a, poly_b):
+    """Intersection ``P_A(u) = P_B(v)`` with ``u`` in ``[lo, hi]`` by Newton in ``(u, v)`` at once.
+
+    Each step solves ``P_A'(u) du - P_B'(v) dv = P_B(v) - P_A(u)`` (B's frame), so it costs one
+    evaluation of each curve, where :func:`_find_root` projects onto B at every step. Returns
+    ``(ok, u, v, px, py)`` as :func:`_find_root` does; ``ok`` is false, and the caller falls
+    back to the bracketed search, if an iterate leaves ``[lo, hi]`` or B's interior, the
+    outlines are parallel there, or ``|P_A - P_B|`` has not reached
+    :data:`ROOT_RESIDUAL_TOL_M` within :data:`CROSSING_NEWTON_ITERATIONS` steps.
+    """
+    c, s, tx, ty = rel
+    for _ in range(CROSSING_NEWTON_ITERATIONS + 1):
+        x, y, dx, dy, _ddx, _ddy = _evaluate(poly_a, u)
+        px = c * x - s * y + tx
+        py = s * x + c * y + ty
+        qx, qy, qx1, qy1, _qx2, _qy2 = _evaluate(poly_b, v)
+        fx = px - qx
+        fy = py - qy
+        if fx * fx + fy * fy <= ROOT_RESIDUAL_TOL_M * ROOT_RESIDUAL_TOL_M:
+            return True, u, v, px, py
+        px1 = c * dx - s * dy
+        py1 = s * dx + c * dy
+        det = qx1 * py1 - px1 * qy1
+        if det == 0.0:
+            break
+        u += (fx * qy1 - qx1 * fy) / det
+        v += (py1 * fx - px1 * fy) / det
+        if not (lo <= u <= hi and 0.0 < v < 1.0):
+            break
+    return False, u, v, 0.0, 0.0
+
+
+@numba.njit(**_JIT)
+def _crossing(ua, ga, va, ub, gb, vb, rel, poly_a, side_b, poly_b):
+    """The intersection where ``g`` changes class in ``[ua, ub]`` (feet ``va``, ``vb`` on B at
+    the ends): :func:`_crossing_newton` from the secant point (``u`` and ``v`` interpolated
+    alike), or :func:`_find_root` where that does not converge (near a tangency, where the
+    outlines are nearly parallel, or at a jump of the foot point)."""
+    fraction = ga / (ga - gb)
+    if 0.0 <= fraction <= 1.0:
+        found, u, v, px, py = _crossing_newton(
+            ua, ub, ua + (ub - ua) * fraction, va + (vb - va) * fraction, rel, poly_a, poly_b
+        )
+        if found:
+            return found, u, v, px, py
+    return _find_root(ua, ga, ub, gb, va, rel, poly_a, side_b, poly_b)
+
+
+@numba.njit(**_JIT)
 def _find_class_change(ua, gpa, ub, gpb, inside, v, rel, poly_a, side_b, poly_b):
     """Point in ``(ua, ub)`` where ``g`` leaves the class ``inside`` near a stationary point.
 
@@ -692,13 +795,13 @@ def _segment_intersections(left, right, buffer, count, rel, poly_a, side_b, poly
     interior feet.
     """
     foot_l, u_l, v_l, g_l, gp_l = left
-    foot_r, u_r, _v_r, g_r, gp_r = right
+    foot_r, u_r, v_r, g_r, gp_r = right
     if foot_l == FOOT_FAILED or foot_r == FOOT_FAILED:
         return count
     inside_l = g_l < 0.0
     inside_r = g_r < 0.0
     if inside_l != inside_r:
-        found, u, v, x, y = _find_root(u_l, g_l, u_r, g_r, v_l, rel, poly_a, side_b, poly_b)
+        found, u, v, x, y = _crossing(u_l, g_l, v_l, u_r, g_r, v_r, rel, poly_a, side_b, poly_b)
         if found:
             count = _store_intersection(buffer, count, u, v, x, y, inside_r)
         return count
@@ -711,8 +814,8 @@ def _segment_intersections(left, right, buffer, count, rel, poly_a, side_b, poly
     )
     if not found:
         return count
-    found1, u1, v1, x1, y1 = _find_root(u_l, g_l, u_m, g_m, v_m, rel, poly_a, side_b, poly_b)
-    found2, u2, v2, x2, y2 = _find_root(u_m, g_m, u_r, g_r, v_m, rel, poly_a, side_b, poly_b)
+    found1, u1, v1, x1, y1 = _crossing(u_l, g_l, v_l, u_m, g_m, v_m, rel, poly_a, side_b, poly_b)
+    found2, u2, v2, x2, y2 = _crossing(u_m, g_m, v_m, u_r, g_r, v_r, rel, poly_a, side_b, poly_b)
     if found1 and found2:
         count = _store_intersection(buffer, count, u1, v1, x1, y1, not inside_l)
         count = _store_intersection(buffer, count, u2, v2, x2, y2, inside_l)
@@ -796,36 +899,115 @@ def _is_lens(buffer, count, k, side_a, side_b):
 
 
 @numba.njit(**_JIT)
-def _near_segment_of_b(scx, scy, radius, candidates, n_candidates, b):
-    """Index of a segment of ``b`` whose circle meets the circle ``(scx, scy, radius)``, or -1
-    (only segments of the candidate chunks are tried)."""
+def _point_to_segment2(px, py, ax, ay, bx, by):
+    """Squared distance [m^2] of the point ``p`` from the segment ``a -> b``."""
+    dx = bx - ax
+    dy = by - ay
+    length2 = dx * dx + dy * dy
+    t = ((px - ax) * dx + (py - ay) * dy) / length2 if length2 > 0.0 else 0.0
+    t = min(max(t, 0.0), 1.0)
+    ex = ax + t * dx - px
+    ey = ay + t * dy - py
+    return ex * ex + ey * ey
+
+
+@numba.njit(**_JIT)
+def _chords_within(p0x, p0y, p1x, p1y, q0x, q0y, q1x, q1y, reach):
+    """Whether the segments ``p0 -> p1`` and ``q0 -> q1`` come within ``reach`` [m]."""
+    fx = q1x - q0x
+    fy = q1y - q0y
+    # |f| times the signed distances of p0 and p1 from the line through q0 and q1
+    side_p0 = fx * (p0y - q0y) - fy * (p0x - q0x)
+    side_p1 = fx * (p1y - q0y) - fy * (p1x - q0x)
+    reach2 = reach * reach
+    if (side_p0 > 0.0) == (side_p1 > 0.0) and \
+            min(side_p0 * side_p0, side_p1 * side_p1) > reach2 * (fx * fx + fy * fy):
+        return False  # p0 -> p1 lies on one side of that line, beyond reach of it
+    ex = p1x - p0x
+    ey = p1y - p0y
+    side_q0 = ex * (q0y - p0y) - ey * (q0x - p0x)
+    side_q1 = ex * (q1y - p0y) - ey * (q1x - p0x)
+    if (side_q0 > 0.0) != (side_q1 > 0.0) and (side_p0 > 0.0) != (side_p1 > 0.0):
+        return True  # they cross
+    return (
+        _point_to_segment2(p0x, p0y, q0x, q0y, q1x, q1y) <= reach2
+        or _point_to_segment2(p1x, p1y, q0x, q0y, q1x, q1y) <= reach2
+        or _point_to_segment2(q0x, q0y, p0x, p0y, p1x, p1y) <= reach2
+        or _point_to_segment2(q1x, q1y, p0x, p0y, p1x, p1y) <= reach2
+    )
+
+
+@numba.njit(**_JIT)
+def _placed_vertex(rel, a, i):
+    """A's vertex ``i`` in B's frame [m]."""
+    c, s, tx, ty = rel
+    return (c * a.vertex_xy[i, 0] - s * a.vertex_xy[i, 1] + tx,
+            s * a.vertex_xy[i, 0] + c * a.vertex_xy[i, 1] + ty)  # fmt: skip
+
+
+@numba.njit(**_JIT)
+def _may_meet(cx, cy, radius, p0x, p0y, p1x, p1y, deviation, b, centre, radii, deviations, lo,
+              hi):  # fmt: skip
+    """Whether a piece of A (circle ``c``, ``radius``; chord ``p0 -> p1`` with ``deviation``)
+    may meet the piece of B with circle ``centre, radii`` and chord ``vertex lo -> hi`` (one
+    row of B's segment or chunk arrays): the circles must meet, then the chords must come
+    within the sum of the deviations. Two pieces that share a point pass both tests."""
+    reach = radius + radii
+    dx = cx - centre[0]
+    dy = cy - centre[1]
+    if dx * dx + dy * dy > reach * reach:
+        return False
+    q = b.vertex_xy
+    return _chords_within(p0x, p0y, p1x, p1y, q[lo, 0], q[lo, 1], q[hi, 0], q[hi, 1],
+                          deviation + deviations)  # fmt: skip
+
+
+@numba.njit(**_JIT)
+def _near_segment_of_b(i, rel, a, candidates, n_candidates, b):
+    """Index of a segment of ``b`` that A's segment ``i`` may meet (:func:`_may_meet`, first
+    with the candidate chunks of B, then with their segments), or -1."""
+    c, s, tx, ty = rel
+    scx = c * a.segment_centre[i, 0] - s * a.segment_centre[i, 1] + tx
+    scy = s * a.segment_centre[i, 0] + c * a.segment_centre[i, 1] + ty
+    radius = a.segment_radius[i]
+    deviation = a.segment_deviation[i]
+    p0x, p0y = _placed_vertex(rel, a, i)
+    p1x, p1y = _placed_vertex(rel, a, i + 1)
     n_segments_b = b.segment_radius.shape[0]
     for q in range(n_candidates):
         chunk = candidates[q]
-        reach = radius + b.chunk_radius[chunk]
-        dx = scx - b.chunk_centre[chunk, 0]
-        dy = scy - b.chunk_centre[chunk, 1]
-        if dx * dx + dy * dy > reach * reach:
+        first = chunk * CHUNK_SEGMENTS
+        last = min(first + CHUNK_SEGMENTS, n_segments_b)
+        if not _may_meet(scx, scy, radius, p0x, p0y, p1x, p1y, deviation, b,
+                         b.chunk_centre[chunk], b.chunk_radius[chunk], b.chunk_deviation[chunk],
+                         first, last):  # fmt: skip
             continue
-        for j in range(chunk * CHUNK_SEGMENTS, min((chunk + 1) * CHUNK_SEGMENTS, n_segments_b)):
-            reach = radius + b.segment_radius[j]
-            dx = scx - b.segment_centre[j, 0]
-            dy = scy - b.segment_centre[j, 1]
-            if dx * dx + dy * dy <= reach * reach:
+        for j in range(first, last):
+            if _may_meet(scx, scy, radius, p0x, p0y, p1x, p1y, deviation, b,
+                         b.segment_centre[j], b.segment_radius[j], b.segment_deviation[j], j,
+                         j + 1):  # fmt: skip
                 return j
     return -1
 
 
 @numba.njit(**_JIT)
-def _candidate_chunks(ccx, ccy, radius, b, candidates):
-    """Chunks of ``b`` whose circles meet the circle ``(ccx, ccy, radius)``, written into
+def _candidate_chunks(k, rel, a, b, candidates):
+    """Chunks of ``b`` that A's chunk ``k`` may meet (:func:`_may_meet`), written into
     ``candidates``; returns their number."""
+    c, s, tx, ty = rel
+    ccx = c * a.chunk_centre[k, 0] - s * a.chunk_centre[k, 1] + tx
+    ccy = s * a.chunk_centre[k, 0] + c * a.chunk_centre[k, 1] + ty
+    first = k * CHUNK_SEGMENTS
+    last = min(first + CHUNK_SEGMENTS, a.vertex_u.shape[0] - 1)
+    p0x, p0y = _placed_vertex(rel, a, first)
+    p1x, p1y = _placed_vertex(rel, a, last)
+    n_segments_b = b.segment_radius.shape[0]
     n_candidates = 0
     for cbk in range(b.chunk_radius.shape[0]):
-        dx = ccx - b.chunk_centre[cbk, 0]
-        dy = ccy - b.chunk_centre[cbk, 1]
-        reach = radius + b.chunk_radius[cbk]
-        if dx * dx + dy * dy <= reach * reach:
+        lo = cbk * CHUNK_SEGMENTS
+        if _may_meet(ccx, ccy, a.chunk_radius[k], p0x, p0y, p1x, p1y, a.chunk_deviation[k], b,
+                     b.chunk_centre[cbk], b.chunk_radius[cbk], b.chunk_deviation[cbk], lo,
+                     min(lo + CHUNK_SEGMENTS, n_segments_b)):  # fmt: skip
             candidates[n_candidates] = cbk
             n_candidates += 1
     return n_candidates
@@ -835,21 +1017,16 @@ def _candidate_chunks(ccx, ccy, radius, b, candidates):
 def _intersections(rel, a, b, buffer, candidates):
     """All intersections of A (placed by ``rel`` in B's frame) with B, in A's ``u`` order,
     written into ``buffer``; returns their number."""
-    c, s, tx, ty = rel
     n_a = a.vertex_u.shape[0]
     count = int(0)  # noqa: UP018 (a plain int64 argument of the helpers, not the literal 0)
     left = (FOOT_FAILED, 0.0, 0.0, 0.0, 0.0)
     left_index = -1
     for ca in range(a.chunk_radius.shape[0]):
-        ccx = c * a.chunk_centre[ca, 0] - s * a.chunk_centre[ca, 1] + tx
-        ccy = s * a.chunk_centre[ca, 0] + c * a.chunk_centre[ca, 1] + ty
-        n_candidates = _candidate_chunks(ccx, ccy, a.chunk_radius[ca], b, candidates)
+        n_candidates = _candidate_chunks(ca, rel, a, b, candidates)
         if n_candidates == 0:
             continue
         for i in range(ca * CHUNK_SEGMENTS, min((ca + 1) * CHUNK_SEGMENTS, n_a - 1)):
-            scx = c * a.segment_centre[i, 0] - s * a.segment_centre[i, 1] + tx
-            scy = s * a.segment_centre[i, 0] + c * a.segment_centre[i, 1] + ty
-            j = _near_segment_of_b(scx, scy, a.segment_radius[i], candidates, n_candidates, b)
+            j = _near_segment_of_b(i, rel, a, candidates, n_candidates, b)
             if j < 0:
                 continue
             if left_index != i:

@@ -114,6 +114,7 @@ class Scratch(NamedTuple):
     """Work and detail arrays filled by :func:`evaluate`; one per process."""
 
     pose: np.ndarray  # (nb, 3)
+    rotation: np.ndarray  # (nb, 2): cos and sin of each body's angle, set with the poses
     velocity: np.ndarray  # (nb, 3)
     wrench: np.ndarray  # (nb, 3): F_x, F_y [N], M_G [N m]
     fibre: np.ndarray  # (nl, FIBRE_FIELDS)
@@ -134,7 +135,7 @@ def make_scratch(data: KernelData, nq: int) -> Scratch:
     most_chunks = max((len(curve.chunk_radius) for curve in data.contact_curves_b), default=1)
     intersections, candidates = overlap_work(most_chunks)
     return Scratch(
-        np.zeros((nb, 3)), np.zeros((nb, 3)), np.zeros((nb, 3)),
+        np.zeros((nb, 3)), np.zeros((nb, 2)), np.zeros((nb, 3)), np.zeros((nb, 3)),
         np.zeros((nl, FIBRE_FIELDS)), np.zeros((nc, CONTACT_FIELDS)),
         np.zeros((MAX_REGIONS, REGION_FIELDS)), np.zeros((nb, 2)), np.zeros(nq),
         np.zeros(QUAD_FIELDS), np.zeros((nb, 3)), intersections, candidates,
@@ -226,9 +227,19 @@ def body_states(data, t, q, qd, pose, velocity):
 
 
 @numba.njit(cache=True, inline="always")
-def point_state(pose, velocity, b, lx, ly):
-    """Global position and velocity of the point ``(lx, ly)`` of body ``b`` (CoM frame)."""
-    c, s = np.cos(pose[b, 2]), np.sin(pose[b, 2])
+def body_rotations(pose, rotation):
+    """``cos`` and ``sin`` of each body's angle, computed once per evaluation for all the
+    body-fixed points (:func:`point_state`)."""
+    for b in range(pose.shape[0]):
+        rotation[b, 0] = np.cos(pose[b, 2])
+        rotation[b, 1] = np.sin(pose[b, 2])
+
+
+@numba.njit(cache=True, inline="always")
+def point_state(pose, rotation, velocity, b, lx, ly):
+    """Global position and velocity of the point ``(lx, ly)`` of body ``b`` (CoM frame);
+    ``rotation`` from :func:`body_rotations`."""
+    c, s = rotation[b, 0], rotation[b, 1]
     rx, ry = c * lx - s * ly, s * lx + c * ly
     w = velocity[b, 2]
     return (pose[b, 0] + rx, pose[b, 1] + ry, velocity[b, 0] - w * ry, velocity[b, 1] + w * rx,
@@ -244,13 +255,13 @@ def add_point_force(wrench, pose, b, x, y, fx, fy):
 
 
 @numba.njit(cache=True, inline="always")
-def add_fibre_forces(data, pose, velocity, wrench, fibre_out):
+def add_fibre_forces(data, pose, rotation, velocity, wrench, fibre_out):
     """Ligament fibres: geometry (Eqs. 32-33), law (Eqs. 35-37) times alpha (Eq. 41)."""
     for i in range(len(data.fibre_strength)):
         a, b = data.fibre_body[i, 0], data.fibre_body[i, 1]
         ins = data.fibre_insertion[i]
-        xa, ya, vxa, vya, _, _ = point_state(pose, velocity, a, ins[0], ins[1])
-        xb, yb, vxb, vyb, _, _ = point_state(pose, velocity, b, ins[2], ins[3])
+        xa, ya, vxa, vya, _, _ = point_state(pose, rotation, velocity, a, ins[0], ins[1])
+        xb, yb, vxb, vyb, _, _ = point_state(pose, rotation, velocity, b, ins[2], ins[3])
         dx, dy = xb - xa, yb - ya
         length = np.sqrt(dx * dx + dy * dy)
         ux, uy = dx / length, dy / length
@@ -333,7 +344,7 @@ def add_contact_forces(data, pose, velocity, wrench, contact_out, regions, inter
 
 
 @numba.njit(cache=True, inline="always")
-def add_quadriceps_force(data, t, pose, velocity, wrench, out):
+def add_quadriceps_force(data, t, pose, rotation, velocity, wrench, out):
     """Quadriceps pull at the patellar base (:mod:`kneesim.forces.quadriceps`).
 
     ``F(t) = F_pre + e(t) (F_table(phi) - F_pre)`` with knee flexion ``phi = theta_femur -
@@ -349,9 +360,9 @@ def add_quadriceps_force(data, t, pose, velocity, wrench, out):
     target = table_force(flexion, data.quad_table[0], data.quad_table[1])
     preload = data.quad_drive[QD_PRELOAD]
     force = preload + smooth_ramp(t, data.quad_drive[QD_RAMP]) * (target - preload)
-    bx, by, _, _, _, _ = point_state(pose, velocity, p, g[QG_BASE_X], g[QG_BASE_Y])
-    ox, oy, _, _, _, _ = point_state(pose, velocity, f, g[QG_ORIGIN_X], g[QG_ORIGIN_Y])
-    cx, cy, _, _, _, _ = point_state(pose, velocity, f, g[QG_CENTRE_X], g[QG_CENTRE_Y])
+    bx, by, _, _, _, _ = point_state(pose, rotation, velocity, p, g[QG_BASE_X], g[QG_BASE_Y])
+    ox, oy, _, _, _, _ = point_state(pose, rotation, velocity, f, g[QG_ORIGIN_X], g[QG_ORIGIN_Y])
+    cx, cy, _, _, _, _ = point_state(pose, rotation, velocity, f, g[QG_CENTRE_X], g[QG_CENTRE_Y])
     ux, uy, wrapped, wx, wy = wrapped_direction(bx, by, ox, oy, cx, cy, g[QG_RADIUS])
     add_point_force(wrench, pose, p, bx, by, force * ux, force * uy)
     out[QF_FORCE], out[QF_FX], out[QF_FY] = force, force * ux, force * uy
@@ -401,14 +412,16 @@ def _evaluate(data, scratch, t, y, contact_wrench, compute_contact):
     """
     nq = len(scratch.qdd)
     q, qd = y[:nq], y[nq:]
-    pose, velocity, wrench = scratch.pose, scratch.velocity, scratch.wrench
+    pose, rotation = scratch.pose, scratch.rotation
+    velocity, wrench = scratch.velocity, scratch.wrench
     body_states(data, t, q, qd, pose, velocity)
+    body_rotations(pose, rotation)
     for b in range(len(data.body_kind)):
         wrench[b, 0] = data.body_mass[b] * data.gravity[0]
         wrench[b, 1] = data.body_mass[b] * data.gravity[1]
         wrench[b, 2] = 0.0
         add_support(data, t, b, wrench)
-    add_fibre_forces(data, pose, velocity, wrench, scratch.fibre)
+    add_fibre_forces(data, pose, rotation, velocity, wrench, scratch.fibre)
     if compute_contact:
         contact_wrench[:] = 0.0
         add_contact_forces(data, pose, velocity, contact_wrench, scratch.contact,
@@ -416,7 +429,7 @@ def _evaluate(data, scratch, t, y, contact_wrench, compute_contact):
     for b in range(len(data.body_kind)):
         for k in range(3):
             wrench[b, k] += contact_wrench[b, k]
-    add_quadriceps_force(data, t, pose, velocity, wrench, scratch.quad)
+    add_quadriceps_force(data, t, pose, rotation, velocity, wrench, scratch.quad)
     accelerations(data, t, q, qd, pose, wrench, scratch.qdd, scratch.reaction)
 
 
