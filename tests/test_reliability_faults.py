@@ -132,11 +132,13 @@ def test_equilibrium_numerical_failure_is_a_recorded_failure(tmp_path, monkeypat
 
 @pytest.mark.slow
 def test_ctrl_c_in_a_single_run_marks_the_partial_result(tmp_path):
+    """Undamped cases held to more periods than their 10 s limit allows (``min_periods``) run
+    to that limit, about a second of wall time per frequency, so the signal lands mid-run."""
     out = tmp_path / "r.h5"
     scenario = tmp_path / "s.yaml"
     scenario.write_text("exercise: nervous_leg\nligament_model: elastic\n"
                         "excitation: {frequencies_hz: [20, 25, 30, 35, 40, 45]}\n"
-                        f"steady_state: {{max_duration_s: 3, rtol: 1.0e-12}}\n"
+                        f"steady_state: {{max_duration_s: 10, min_periods: 10000}}\n"
                         f"output: {{path: {out}}}\n")  # fmt: skip
     proc = subprocess.Popen([KNEESIM, "run", str(scenario)], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)  # fmt: skip
@@ -185,14 +187,15 @@ def test_ctrl_c_that_lands_in_a_finaliser_stops_the_run_without_a_traceback(tmp_
 def test_ctrl_c_in_a_serial_sweep(tmp_path):
     """-j 1 runs the cases in this process, inside the compiled integrator.
 
-    Viscoelastic cases that cannot meet their steady-state tolerance run to their 20 s
-    limit (seconds of wall time each), so the signal lands inside a case (an undamped
-    elastic case would stop after its short measuring window).
+    Viscoelastic cases held to more periods than their 20 s limit allows (``min_periods``)
+    run to that limit, about a second of wall time each, however soon they settle, so the
+    signal lands inside a case (an undamped elastic case would stop after its short
+    measuring window).
     """
     out = tmp_path / "s.h5"
     scenario = tmp_path / "s.yaml"
     scenario.write_text("exercise: nervous_leg\nexcitation: {frequencies_hz: [20, 30, 40, 45]}\n"
-                        "steady_state: {max_duration_s: 20, rtol: 1.0e-12}\n"
+                        "steady_state: {max_duration_s: 20, min_periods: 10000}\n"
                         "sweep: {models: viscoelastic, reference: true}\n")  # fmt: skip
     proc = subprocess.Popen([KNEESIM, "sweep", "--scenario", str(scenario), "-j", "1", "-o",
                              str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
