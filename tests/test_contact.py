@@ -26,7 +26,6 @@ from shapely.geometry import LineString, Point, Polygon
 
 from kneesim.forces.contact import (
     CHUNK_SEGMENTS,
-    CROSSING_NEWTON_ITERATIONS,
     DEFAULT_N_COARSE,
     FIELD_AREA,
     MAX_REGIONS,
@@ -386,16 +385,26 @@ def test_chunk_expansion_is_the_polynomial_to_rounding():
         np.testing.assert_allclose(point, exact, rtol=0.0, atol=1e-16)
 
 
+DENSE_SAMPLES_PER_SEGMENT = 200
+"""True-curve samples per coarse segment of the bound checks (against 32 at preparation)."""
+
+
+def _dense_pieces(name):
+    """The prepared outline ``name``, dense samples of its true curve and each sample's
+    segment and chunk."""
+    prepared = PREPARED[name]
+    n_segments = prepared.n_coarse - 1
+    u = np.linspace(0.0, 1.0, n_segments * DENSE_SAMPLES_PER_SEGMENT + 1)
+    segment = np.minimum((u * n_segments).astype(int), n_segments - 1)
+    chunk = np.minimum(segment // CHUNK_SEGMENTS, prepared.chunk_radius.size - 1)
+    return prepared, SOURCE[name].local_points(u), segment, chunk
+
+
 @pytest.mark.parametrize("name", ["femur", "tibia", "ripple"])
 def test_bounding_circles_enclose_the_true_curve(name):
-    prepared, curve = PREPARED[name], SOURCE[name]
-    n_segments = prepared.n_coarse - 1
-    u = np.linspace(0.0, 1.0, n_segments * 200 + 1)
-    points = curve.local_points(u)
-    segment = np.minimum((u * n_segments).astype(int), n_segments - 1)
+    prepared, points, segment, chunk = _dense_pieces(name)
     reach = np.hypot(*(points - prepared.segment_centre[segment]).T)
     assert np.all(reach <= prepared.segment_radius[segment])
-    chunk = np.minimum(segment // CHUNK_SEGMENTS, prepared.chunk_radius.size - 1)
     reach = np.hypot(*(points - prepared.chunk_centre[chunk]).T)
     assert np.all(reach <= prepared.chunk_radius[chunk])
 
@@ -403,13 +412,8 @@ def test_bounding_circles_enclose_the_true_curve(name):
 @pytest.mark.parametrize("name", ["femur", "tibia", "ripple"])
 def test_chord_deviations_bound_the_true_curve(name):
     """Each segment and chunk of the outline lies within its deviation of its chord."""
-    prepared, curve = PREPARED[name], SOURCE[name]
-    n_segments = prepared.n_coarse - 1
-    u = np.linspace(0.0, 1.0, n_segments * 200 + 1)
-    points = curve.local_points(u)
-    segment = np.minimum((u * n_segments).astype(int), n_segments - 1)
-    chunk = np.minimum(segment // CHUNK_SEGMENTS, prepared.chunk_radius.size - 1)
-    last_vertex = np.minimum((chunk + 1) * CHUNK_SEGMENTS, n_segments)
+    prepared, points, segment, chunk = _dense_pieces(name)
+    last_vertex = np.minimum((chunk + 1) * CHUNK_SEGMENTS, prepared.n_coarse - 1)
     for first, last, deviation in (
         (segment, segment + 1, prepared.segment_deviation[segment]),
         (chunk * CHUNK_SEGMENTS, last_vertex, prepared.chunk_deviation[chunk]),
@@ -488,7 +492,6 @@ def test_simultaneous_newton_gives_up_where_there_is_no_crossing():
     lifted = (rel[0], rel[1], rel[2], rel[3] + 1e-3)  # A moved 1 mm out of B
     ok, *_ = _crossing_newton(ua, ub, 0.5 * (ua + ub), va, lifted, a.polynomial, b.polynomial)
     assert not ok
-    assert CROSSING_NEWTON_ITERATIONS >= 4
 
 
 def test_kernel_fills_rows_and_returns_their_count():

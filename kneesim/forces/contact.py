@@ -563,6 +563,15 @@ def _evaluate(poly, u):
 
 
 @numba.njit(**_JIT)
+def _placed(rel, points, i):
+    """Row ``i`` of an ``(n, 2)`` array of A's points (vertices, circle centres), placed in
+    B's frame by ``rel`` [m]."""
+    c, s, tx, ty = rel
+    return (c * points[i, 0] - s * points[i, 1] + tx,
+            s * points[i, 0] + c * points[i, 1] + ty)  # fmt: skip
+
+
+@numba.njit(**_JIT)
 def _project(px, py, v, tol, side_b, poly_b):
     """Foot point of ``(px, py)`` (B's frame) on B by Newton from ``v``.
 
@@ -632,9 +641,8 @@ def _probe(u, v, rel, poly_a, side_b, poly_b):
 def _classify_vertex(i, j_hint, rel, a, b):
     """``(foot, u, v, g, g')`` at A's vertex ``i``, the foot search starting near B's vertex
     ``j_hint``: walk to B's nearest vertex, predict the foot along its tangent, then Newton."""
-    c, s, tx, ty = rel
-    px = c * a.vertex_xy[i, 0] - s * a.vertex_xy[i, 1] + tx
-    py = s * a.vertex_xy[i, 0] + c * a.vertex_xy[i, 1] + ty
+    c, s, _, _ = rel
+    px, py = _placed(rel, a.vertex_xy, i)
     b_xy = b.vertex_xy
     n_b = b.vertex_u.shape[0]
     j = j_hint
@@ -920,8 +928,8 @@ def _chords_within(p0x, p0y, p1x, p1y, q0x, q0y, q1x, q1y, reach):
     side_p0 = fx * (p0y - q0y) - fy * (p0x - q0x)
     side_p1 = fx * (p1y - q0y) - fy * (p1x - q0x)
     reach2 = reach * reach
-    if (side_p0 > 0.0) == (side_p1 > 0.0) and \
-            min(side_p0 * side_p0, side_p1 * side_p1) > reach2 * (fx * fx + fy * fy):
+    one_side = (side_p0 > 0.0) == (side_p1 > 0.0)
+    if one_side and min(side_p0 * side_p0, side_p1 * side_p1) > reach2 * (fx * fx + fy * fy):
         return False  # p0 -> p1 lies on one side of that line, beyond reach of it
     ex = p1x - p0x
     ey = p1y - p0y
@@ -935,14 +943,6 @@ def _chords_within(p0x, p0y, p1x, p1y, q0x, q0y, q1x, q1y, reach):
         or _point_to_segment2(q0x, q0y, p0x, p0y, p1x, p1y) <= reach2
         or _point_to_segment2(q1x, q1y, p0x, p0y, p1x, p1y) <= reach2
     )
-
-
-@numba.njit(**_JIT)
-def _placed_vertex(rel, a, i):
-    """A's vertex ``i`` in B's frame [m]."""
-    c, s, tx, ty = rel
-    return (c * a.vertex_xy[i, 0] - s * a.vertex_xy[i, 1] + tx,
-            s * a.vertex_xy[i, 0] + c * a.vertex_xy[i, 1] + ty)  # fmt: skip
 
 
 @numba.njit(**_JIT)
@@ -966,13 +966,11 @@ def _may_meet(cx, cy, radius, p0x, p0y, p1x, p1y, deviation, b, centre, radii, d
 def _near_segment_of_b(i, rel, a, candidates, n_candidates, b):
     """Index of a segment of ``b`` that A's segment ``i`` may meet (:func:`_may_meet`, first
     with the candidate chunks of B, then with their segments), or -1."""
-    c, s, tx, ty = rel
-    scx = c * a.segment_centre[i, 0] - s * a.segment_centre[i, 1] + tx
-    scy = s * a.segment_centre[i, 0] + c * a.segment_centre[i, 1] + ty
+    scx, scy = _placed(rel, a.segment_centre, i)
     radius = a.segment_radius[i]
     deviation = a.segment_deviation[i]
-    p0x, p0y = _placed_vertex(rel, a, i)
-    p1x, p1y = _placed_vertex(rel, a, i + 1)
+    p0x, p0y = _placed(rel, a.vertex_xy, i)
+    p1x, p1y = _placed(rel, a.vertex_xy, i + 1)
     n_segments_b = b.segment_radius.shape[0]
     for q in range(n_candidates):
         chunk = candidates[q]
@@ -994,13 +992,11 @@ def _near_segment_of_b(i, rel, a, candidates, n_candidates, b):
 def _candidate_chunks(k, rel, a, b, candidates):
     """Chunks of ``b`` that A's chunk ``k`` may meet (:func:`_may_meet`), written into
     ``candidates``; returns their number."""
-    c, s, tx, ty = rel
-    ccx = c * a.chunk_centre[k, 0] - s * a.chunk_centre[k, 1] + tx
-    ccy = s * a.chunk_centre[k, 0] + c * a.chunk_centre[k, 1] + ty
+    ccx, ccy = _placed(rel, a.chunk_centre, k)
     first = k * CHUNK_SEGMENTS
     last = min(first + CHUNK_SEGMENTS, a.vertex_u.shape[0] - 1)
-    p0x, p0y = _placed_vertex(rel, a, first)
-    p1x, p1y = _placed_vertex(rel, a, last)
+    p0x, p0y = _placed(rel, a.vertex_xy, first)
+    p1x, p1y = _placed(rel, a.vertex_xy, last)
     n_segments_b = b.segment_radius.shape[0]
     n_candidates = 0
     for cbk in range(b.chunk_radius.shape[0]):

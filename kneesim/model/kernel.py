@@ -201,19 +201,13 @@ def pin_point_motion(data, b, t):
 
 
 @numba.njit(cache=True, inline="always")
-def body_states(data, t, q, qd, pose, velocity):
-    """Fill each body's CoM pose and velocity from the generalized coordinates."""
+def body_states(data, t, q, qd, pose, rotation, velocity):
+    """Fill each body's CoM pose, the ``cos`` and ``sin`` of its angle (``rotation``, for
+    every body-fixed point of the evaluation: :func:`point_state`) and its velocity from the
+    generalized coordinates."""
     for b in range(len(data.body_kind)):
         kind, i = data.body_kind[b], data.body_q_index[b]
-        if kind == FIXED:
-            for k in range(3):
-                pose[b, k] = data.fixed_pose[b, k]
-                velocity[b, k] = 0.0
-        elif kind == FREE:
-            for k in range(3):
-                pose[b, k] = q[i + k]
-                velocity[b, k] = qd[i + k]
-        else:
+        if kind == PINNED:
             theta, omega = q[i], qd[i]
             c, s = np.cos(theta), np.sin(theta)
             # rho = G - P = -R r_pin
@@ -224,21 +218,18 @@ def body_states(data, t, q, qd, pose, velocity):
             velocity[b, 0] = vx - omega * rho_y
             velocity[b, 1] = vy + omega * rho_x
             velocity[b, 2] = omega
-
-
-@numba.njit(cache=True, inline="always")
-def body_rotations(pose, rotation):
-    """``cos`` and ``sin`` of each body's angle, computed once per evaluation for all the
-    body-fixed points (:func:`point_state`)."""
-    for b in range(pose.shape[0]):
-        rotation[b, 0] = np.cos(pose[b, 2])
-        rotation[b, 1] = np.sin(pose[b, 2])
+            rotation[b, 0], rotation[b, 1] = c, s
+            continue
+        for k in range(3):  # FIXED: the given pose, at rest; FREE: the coordinates
+            pose[b, k] = data.fixed_pose[b, k] if kind == FIXED else q[i + k]
+            velocity[b, k] = 0.0 if kind == FIXED else qd[i + k]
+        rotation[b, 0], rotation[b, 1] = np.cos(pose[b, 2]), np.sin(pose[b, 2])
 
 
 @numba.njit(cache=True, inline="always")
 def point_state(pose, rotation, velocity, b, lx, ly):
     """Global position and velocity of the point ``(lx, ly)`` of body ``b`` (CoM frame);
-    ``rotation`` from :func:`body_rotations`."""
+    ``rotation`` from :func:`body_states`."""
     c, s = rotation[b, 0], rotation[b, 1]
     rx, ry = c * lx - s * ly, s * lx + c * ly
     w = velocity[b, 2]
@@ -414,8 +405,7 @@ def _evaluate(data, scratch, t, y, contact_wrench, compute_contact):
     q, qd = y[:nq], y[nq:]
     pose, rotation = scratch.pose, scratch.rotation
     velocity, wrench = scratch.velocity, scratch.wrench
-    body_states(data, t, q, qd, pose, velocity)
-    body_rotations(pose, rotation)
+    body_states(data, t, q, qd, pose, rotation, velocity)
     for b in range(len(data.body_kind)):
         wrench[b, 0] = data.body_mass[b] * data.gravity[0]
         wrench[b, 1] = data.body_mass[b] * data.gravity[1]

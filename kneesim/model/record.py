@@ -42,7 +42,7 @@ def record_poses(data, scratch, times, states):
     pose = np.empty((n,) + scratch.pose.shape)
     for k in range(n):
         body_states(data, times[k], states[k, :nq], states[k, nq:], scratch.pose,
-                    scratch.velocity)  # fmt: skip
+                    scratch.rotation, scratch.velocity)  # fmt: skip
         copy_into(pose[k], scratch.pose)
     return pose
 
