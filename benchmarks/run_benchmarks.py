@@ -34,7 +34,7 @@ from kneesim.exercises.seated import solve_seated_equilibrium
 from kneesim.forces.contact import overlap_regions_into
 from kneesim.model.assemble import initial_state
 from kneesim.model.integrate import SolverOptions, integrate
-from kneesim.model.kernel import rhs_into
+from kneesim.model.kernel import derivative_into, rhs, right_side
 from kneesim.model.knee import build_knee_model, resolve_strengths
 from kneesim.parameters import load_parameter_set
 
@@ -83,9 +83,15 @@ print(time.perf_counter() - t1)
 
 
 @numba.njit
-def _rhs_loop(data, scratch, y, out, n):
+def _rhs_loop_compiled(rhs, y, out, n):
     for i in range(n):
-        rhs_into(data, scratch, 1e-3 * i / n, y, out)
+        derivative_into(rhs, 1e-3 * i / n, y, out)
+
+
+def _rhs_loop(data, scratch, y, out, n):
+    """``n`` right-hand sides in a compiled loop, called as the integrators call them."""
+    compiled, _state = right_side(data, scratch)
+    _rhs_loop_compiled(compiled, y, out, n)
 
 
 @numba.njit
@@ -163,7 +169,7 @@ def main() -> None:
     figures["rhs_in_compiled_loop_us"] = timed(
         lambda: _rhs_loop(model.data, scratch, y, out, RHS_CALLS)) / RHS_CALLS * 1e6
     figures["rhs_from_python_us"] = timed(
-        lambda: [rhs_into(model.data, scratch, 0.0, y, out) for _ in range(2000)]) / 2000 * 1e6
+        lambda: [rhs(model.data, scratch, 0.0, y) for _ in range(2000)]) / 2000 * 1e6
     pose_a, pose_b = scratch.pose[0].copy(), scratch.pose[1].copy()
     _contact_loop(model.data, pose_a, pose_b, scratch, 10)
     figures["contact_overlap_us"] = timed(

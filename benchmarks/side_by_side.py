@@ -4,17 +4,17 @@
 
 The case: 1 s of the viscoelastic nervous leg at 40 Hz (thesis Table 6 amplitude), intact
 default knee (parameter set ``lenhart2015``), from the seated equilibrium. Every integrator
-solves the same compiled right-hand side (``kneesim.model.kernel.rhs_into``; scipy calls its
-allocating twin ``rhs`` from Python) at the same tolerances (the default pair of the
-default method: rtol 1e-6, atol 1e-9), in one process, one after the other, and reports its
-wall time (median of repeats, after a warm-up), the right-hand-side evaluations (counted by
-a wrapper for scipy, so the finite-difference Jacobians of BDF, Radau and LSODA are
-included), the relative amplitude of the last period (half peak-to-peak of the femur's
-vertical motion over the ankle amplitude, as the nervous-leg exercise reports it), its
-error against a DOP853 reference at rtol 1e-10, and the time ratio to kneesim's fastest at
-the same tolerances. kneesim's integrators whose default tolerances differ are run once more
-at those (rows marked "default"; not used for the ratio). Timings are reported, never
-asserted.
+solves the same compiled right-hand side (``kneesim.model.kernel._evaluate``: kneesim's
+loops call it through its address, scipy through ``kneesim.model.kernel.rhs`` from Python)
+at the same tolerances (the default pair of the default method: rtol 1e-6, atol 1e-9), in
+one process, one after the other, and reports its wall time (median of repeats, after a
+warm-up), the right-hand-side evaluations (counted by a wrapper for scipy, so the
+finite-difference Jacobians of BDF, Radau and LSODA are included), the relative amplitude
+of the last period (half peak-to-peak of the femur's vertical motion over the ankle
+amplitude, as the nervous-leg exercise reports it), its error against a DOP853 reference
+at rtol 1e-10, and the time ratio to kneesim's fastest at the same tolerances. kneesim's
+integrators whose default tolerances differ are run once more at those (rows marked
+"default"; not used for the ratio). Timings are reported, never asserted.
 """
 
 from __future__ import annotations

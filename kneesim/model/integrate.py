@@ -6,12 +6,14 @@ n_filled, t_reached, y_reached, status, n_rhs, n_accepted, n_rejected, h_next,
 n_jacobians)``.
 
 What a first use without a numba cache compiles: the right-hand side once
-(``kernel._evaluate``, which :func:`~kneesim.model.kernel.rhs_into` calls) and each loop
-once, with the finite-difference Jacobian and the Rosenbrock start inlined into it
-(``inline="always"``): every separately compiled function costs ~0.5 s of such a start, and
-LLVM optimises the right-hand side again in every function that links it (docs/speed.md,
-"Start-up"). The steppers' small helpers (``kneesim.solvers``) stay functions of their own:
-inlined into the three loops they cost as much as they save.
+(``kernel._evaluate``) and each loop once, with the finite-difference Jacobian and the
+Rosenbrock start inlined into it (``inline="always"``): every separately compiled function
+costs ~0.5 s of such a start. The loops call the right-hand side through its address
+(a :class:`~kneesim.model.kernel.RightSide`), so they do not contain its code (LLVM would
+otherwise optimise it again in each) and do not depend on the model's types: one compiled
+loop serves the two-body nervous leg and the three-body knee extension alike
+(docs/speed.md, "Start-up"). The steppers' small helpers (``kneesim.solvers``) stay
+functions of their own: inlined into the three loops they cost as much as they save.
 """
 
 from __future__ import annotations
@@ -24,10 +26,10 @@ import numpy as np
 from kneesim.model.kernel import (
     KernelData,
     Scratch,
-    contact_is_undamped,
     copy_into,
-    rhs_into,
-    rhs_into_same_poses,
+    derivative_into,
+    derivative_same_poses,
+    right_side,
 )
 from kneesim.solvers import dopri5 as dp
 from kneesim.solvers import ros34pw2 as rw
@@ -59,7 +61,7 @@ def _start(samples, t0, y0, t_eval, h_max, first_step):
 
 
 @numba.njit(cache=True)
-def integrate_samples(data, scratch, t0, y0, t_eval, rtol, atol, h_max, max_steps,
+def integrate_samples(rhs, t0, y0, t_eval, rtol, atol, h_max, max_steps,
                       first_step=0.0):
     """Integrate from ``t0`` and return the states at ``t_eval`` (increasing, >= t0).
 
@@ -77,7 +79,7 @@ def integrate_samples(data, scratch, t0, y0, t_eval, rtol, atol, h_max, max_step
     ytmp, y1, err = np.empty(n), np.empty(n), np.empty(n)
     rcont = np.empty((5, n))
     y, t, t_end, filled, h = _start(samples, t0, y0, t_eval, h_max, first_step)
-    rhs_into(data, scratch, t, y, k1)
+    derivative_into(rhs, t, y, k1)
     n_rhs, n_acc, n_rej = 1, 0, 0
     status = dp.STATUS_SUCCESS
     if not dp.all_finite(k1):
@@ -89,25 +91,25 @@ def integrate_samples(data, scratch, t0, y0, t_eval, rtol, atol, h_max, max_step
         h = min(h, h_max, t_end - t)
         for i in range(n):
             ytmp[i] = y[i] + h * dp.A21 * k1[i]
-        rhs_into(data, scratch, t + dp.C2 * h, ytmp, k2)
+        derivative_into(rhs, t + dp.C2 * h, ytmp, k2)
         for i in range(n):
             ytmp[i] = y[i] + h * (dp.A31 * k1[i] + dp.A32 * k2[i])
-        rhs_into(data, scratch, t + dp.C3 * h, ytmp, k3)
+        derivative_into(rhs, t + dp.C3 * h, ytmp, k3)
         for i in range(n):
             ytmp[i] = y[i] + h * (dp.A41 * k1[i] + dp.A42 * k2[i] + dp.A43 * k3[i])
-        rhs_into(data, scratch, t + dp.C4 * h, ytmp, k4)
+        derivative_into(rhs, t + dp.C4 * h, ytmp, k4)
         for i in range(n):
             ytmp[i] = y[i] + h * (dp.A51 * k1[i] + dp.A52 * k2[i] + dp.A53 * k3[i]
                                   + dp.A54 * k4[i])  # fmt: skip
-        rhs_into(data, scratch, t + dp.C5 * h, ytmp, k5)
+        derivative_into(rhs, t + dp.C5 * h, ytmp, k5)
         for i in range(n):
             ytmp[i] = y[i] + h * (dp.A61 * k1[i] + dp.A62 * k2[i] + dp.A63 * k3[i]
                                   + dp.A64 * k4[i] + dp.A65 * k5[i])  # fmt: skip
-        rhs_into(data, scratch, t + h, ytmp, k6)
+        derivative_into(rhs, t + h, ytmp, k6)
         for i in range(n):
             y1[i] = y[i] + h * (dp.A71 * k1[i] + dp.A73 * k3[i] + dp.A74 * k4[i]
                                 + dp.A75 * k5[i] + dp.A76 * k6[i])  # fmt: skip
-        rhs_into(data, scratch, t + h, y1, k7)
+        derivative_into(rhs, t + h, y1, k7)
         n_rhs += 6
         finite = True
         for i in range(n):
@@ -141,7 +143,7 @@ def integrate_samples(data, scratch, t0, y0, t_eval, rtol, atol, h_max, max_step
 
 
 @numba.njit(cache=True, inline="always")
-def _jacobian(data, scratch, t, y, f0, contact0, jac, dfdt, work, fwork):
+def _jacobian(rhs, t, y, f0, contact0, jac, dfdt, work, fwork):
     """Forward-difference ``df/dy`` and ``df/dt`` at ``(t, y)``.
 
     ``f0 = f(t, y)`` and ``contact0`` its contact wrench. Columns of the velocities (the
@@ -150,30 +152,29 @@ def _jacobian(data, scratch, t, y, f0, contact0, jac, dfdt, work, fwork):
     """
     n = len(y)
     nq = n // 2
-    reuse = contact_is_undamped(data)
     for j in range(n):
         step = rb.FD_RELATIVE_STEP * max(abs(y[j]), FD_STATE_FLOOR)
         copy_into(work, y)
         work[j] += step
-        if reuse and j >= nq:
-            rhs_into_same_poses(data, scratch, t, work, contact0, fwork)
+        if rhs.contact_undamped and j >= nq:
+            derivative_same_poses(rhs, t, work, contact0, fwork)
         else:
-            rhs_into(data, scratch, t, work, fwork)
+            derivative_into(rhs, t, work, fwork)
         for i in range(n):
             jac[i, j] = (fwork[i] - f0[i]) / step
     step_t = rb.FD_RELATIVE_STEP * max(abs(t), FD_TIME_FLOOR_S)
-    rhs_into(data, scratch, t + step_t, y, fwork)
+    derivative_into(rhs, t + step_t, y, fwork)
     for i in range(n):
         dfdt[i] = (fwork[i] - f0[i]) / step_t
 
 
 @numba.njit(cache=True, inline="always")
-def _linearised_start(data, scratch, samples, t0, y0, t_eval, h_max, first_step, f0):
+def _linearised_start(rhs, samples, t0, y0, t_eval, h_max, first_step, f0):
     """Common start of the two Rosenbrock loops: :func:`_start`, ``f0 = f(t0, y0)`` with its
     contact wrench (the finite-difference Jacobian reuses it), and the status of ``f0``."""
     y, t, t_end, filled, h = _start(samples, t0, y0, t_eval, h_max, first_step)
-    rhs_into(data, scratch, t, y, f0)
-    contact0 = scratch.contact_wrench.copy()
+    derivative_into(rhs, t, y, f0)
+    contact0 = rhs.contact_wrench.copy()
     status = dp.STATUS_SUCCESS if dp.all_finite(f0) else dp.STATUS_RHS_NOT_FINITE
     return y, t, t_end, filled, h, contact0, status
 
@@ -189,7 +190,7 @@ def _step_status(n_steps, max_steps, h, t, last_not_finite):
 
 
 @numba.njit(cache=True)
-def integrate_samples_stiff(data, scratch, t0, y0, t_eval, rtol, atol, h_max, max_steps,
+def integrate_samples_stiff(rhs, t0, y0, t_eval, rtol, atol, h_max, max_steps,
                             first_step=0.0):
     """Rosenbrock 2(3) twin of :func:`integrate_samples` (same inputs, outputs and statuses)."""
     n = len(y0)
@@ -200,7 +201,7 @@ def integrate_samples_stiff(data, scratch, t0, y0, t_eval, rtol, atol, h_max, ma
     jac, w = np.empty((n, n)), np.empty((n, n))
     pivots = np.empty(n, dtype=np.int64)
     y, t, t_end, filled, h, contact0, status = _linearised_start(
-        data, scratch, samples, t0, y0, t_eval, h_max, first_step, f0)
+        rhs, samples, t0, y0, t_eval, h_max, first_step, f0)
     n_rhs, n_acc, n_rej, n_jac = 1, 0, 0, 0
     need_jacobian = True
     last_not_finite = False
@@ -210,7 +211,7 @@ def integrate_samples_stiff(data, scratch, t0, y0, t_eval, rtol, atol, h_max, ma
             break
         h = min(h, h_max, t_end - t)
         if need_jacobian:
-            _jacobian(data, scratch, t, y, f0, contact0, jac, dfdt, work, fwork)
+            _jacobian(rhs, t, y, f0, contact0, jac, dfdt, work, fwork)
             n_rhs += n + 1
             n_jac += 1
             need_jacobian = False
@@ -226,14 +227,14 @@ def integrate_samples_stiff(data, scratch, t0, y0, t_eval, rtol, atol, h_max, ma
         rb.lu_solve(w, pivots, k1)
         for i in range(n):
             work[i] = y[i] + 0.5 * h * k1[i]
-        rhs_into(data, scratch, t + 0.5 * h, work, f1)
+        derivative_into(rhs, t + 0.5 * h, work, f1)
         for i in range(n):
             k2[i] = f1[i] - k1[i]
         rb.lu_solve(w, pivots, k2)
         for i in range(n):
             k2[i] += k1[i]
             y1[i] = y[i] + h * k2[i]
-        rhs_into(data, scratch, t + h, y1, f2)
+        derivative_into(rhs, t + h, y1, f2)
         for i in range(n):
             k3[i] = f2[i] - rb.E32 * (k2[i] - f1[i]) - 2.0 * (k1[i] - f0[i]) + h * rb.D * dfdt[i]
         rb.lu_solve(w, pivots, k3)
@@ -250,7 +251,7 @@ def integrate_samples_stiff(data, scratch, t0, y0, t_eval, rtol, atol, h_max, ma
             h *= max(dp.FAC_MIN, dp.SAFETY * e ** (-rb.ERROR_EXPONENT)) if finite else dp.FAC_MIN
             continue
         n_acc += 1
-        copy_into(contact0, scratch.contact_wrench)  # the last evaluation was f2 = f(t + h, y1)
+        copy_into(contact0, rhs.contact_wrench)  # the last evaluation was f2 = f(t + h, y1)
         t_new = t + h
         while filled < len(t_eval) and t_eval[filled] <= t_new:
             rb.dense_value(y, k1, k2, h, (t_eval[filled] - t) / h, samples[filled])
@@ -265,7 +266,7 @@ def integrate_samples_stiff(data, scratch, t0, y0, t_eval, rtol, atol, h_max, ma
 
 
 @numba.njit(cache=True)
-def integrate_samples_w(data, scratch, t0, y0, t_eval, rtol, atol, h_max, max_steps,
+def integrate_samples_w(rhs, t0, y0, t_eval, rtol, atol, h_max, max_steps,
                         first_step=0.0):
     """Rosenbrock-W (ROS34PW2) twin of :func:`integrate_samples` (same inputs, outputs and
     statuses), with the forward-difference Jacobian of :func:`_jacobian` kept over steps.
@@ -285,7 +286,7 @@ def integrate_samples_w(data, scratch, t0, y0, t_eval, rtol, atol, h_max, max_st
     jac, w = np.empty((n, n)), np.empty((n, n))
     pivots = np.empty(n, dtype=np.int64)
     y, t, t_end, filled, h, contact0, status = _linearised_start(
-        data, scratch, samples, t0, y0, t_eval, h_max, first_step, f0)
+        rhs, samples, t0, y0, t_eval, h_max, first_step, f0)
     n_rhs, n_acc, n_rej, n_jac = 1, 0, 0, 0
     need_jacobian = True
     jacobian_age = 0  # accepted steps since the Jacobian was evaluated
@@ -297,7 +298,7 @@ def integrate_samples_w(data, scratch, t0, y0, t_eval, rtol, atol, h_max, max_st
             break
         h = min(h, h_max, t_end - t)
         if need_jacobian:
-            _jacobian(data, scratch, t, y, f0, contact0, jac, dfdt, work, fwork)
+            _jacobian(rhs, t, y, f0, contact0, jac, dfdt, work, fwork)
             n_rhs += n + 1
             n_jac += 1
             need_jacobian = False
@@ -313,7 +314,7 @@ def integrate_samples_w(data, scratch, t0, y0, t_eval, rtol, atol, h_max, max_st
                 copy_into(fs, f0)
             else:
                 rw.stage_state(y, u, stage, work)
-                rhs_into(data, scratch, t + rw.STAGE_TIME[stage] * h, work, fs)
+                derivative_into(rhs, t + rw.STAGE_TIME[stage] * h, work, fs)
                 n_rhs += 1
             rw.stage_right_side(fs, u, stage, h, dfdt, u[stage])
             rb.lu_solve(w, pivots, u[stage])
@@ -326,7 +327,7 @@ def integrate_samples_w(data, scratch, t0, y0, t_eval, rtol, atol, h_max, max_st
             e = dp.error_norm(err, y, y1, rtol, atol)
             finite = np.isfinite(e)
         if finite and e <= 1.0:
-            rhs_into(data, scratch, t + h, y1, f1)
+            derivative_into(rhs, t + h, y1, f1)
             n_rhs += 1
             finite = dp.all_finite(f1)
         last_not_finite = not finite
@@ -348,7 +349,7 @@ def integrate_samples_w(data, scratch, t0, y0, t_eval, rtol, atol, h_max, max_st
         t = t_new
         copy_into(y, y1)
         copy_into(f0, f1)
-        copy_into(contact0, scratch.contact_wrench)  # the last evaluation was f1 = f(t + h, y1)
+        copy_into(contact0, rhs.contact_wrench)  # the last evaluation was f1 = f(t + h, y1)
         h *= min(1.0, rw.step_factor(e)) if last_rejected else rw.step_factor(e)
         last_rejected = False
     return samples, filled, t, y, status, n_rhs, n_acc, n_rej, h, n_jac
@@ -406,8 +407,9 @@ def integrate(
     """
     if options.method not in INTEGRATORS:
         raise ValueError(f"unknown integrator {options.method!r}; use one of {list(INTEGRATORS)}")
+    compiled, _state = right_side(data, scratch)  # _state: the record ``compiled`` points to
     out = INTEGRATORS[options.method](
-        data, scratch, float(t0), np.ascontiguousarray(y0, dtype=float),
+        compiled, float(t0), np.ascontiguousarray(y0, dtype=float),
         np.ascontiguousarray(t_eval, dtype=float), options.rtol, options.atol,
         options.max_step_s, options.max_steps, float(first_step),
     )  # fmt: skip

@@ -30,6 +30,7 @@ from typing import NamedTuple
 
 import numba
 import numpy as np
+from numba.core import types
 
 from kneesim.forces.contact import (
     FIELD_AREA,
@@ -50,6 +51,13 @@ from kneesim.forces.contact_law import region_force
 from kneesim.forces.ligament import elastic_fibre_force
 from kneesim.forces.quadriceps import table_force, wrapped_direction
 from kneesim.forces.viscoelastic import viscoelastic_factor
+from kneesim.model.state import (
+    EVALUATE_ARGUMENTS,
+    KernelState,
+    borrowed_members,
+    call_compiled,
+    kernel_state,
+)
 
 FIXED, PINNED, FREE = 0, 1, 2
 
@@ -387,20 +395,22 @@ def accelerations(data, t, q, qd, pose, wrench, qdd, reaction):
 
 
 @numba.njit(cache=True, _nrt=False)
-def _evaluate(data, scratch, t, y, contact_wrench, compute_contact):
-    """:func:`evaluate`, with the contact wrench computed into ``contact_wrench`` or, when
-    ``compute_contact`` is false, taken from it (valid while the poses are unchanged and
-    no pair is damped: then contact depends on the poses alone).
+def _evaluate(state, t, y, contact_wrench, compute_contact):
+    """:func:`evaluate` of a :class:`~kneesim.model.state.KernelState`, with the contact
+    wrench computed into ``contact_wrench`` or, when ``compute_contact`` is false, taken
+    from it (valid while the poses are unchanged and no pair is damped: then contact
+    depends on the poses alone).
 
     The one compiled copy of the right-hand side: the force helpers above are inlined into
-    it (``inline="always"``), and every entry point (:func:`evaluate`, :func:`rhs_into`,
-    :func:`rhs_into_same_poses`, the integrators) calls it, so numba types and lowers the
-    model once. It allocates nothing, so it is compiled without numba's reference-counting
-    runtime (``_nrt=False``, as the contact kernel is): a call then costs no reference-count
-    updates of the model's ~30 arrays. Callers pass ``compute_contact`` as ``bool(...)``: a
-    constant ``True`` or ``False`` has its own literal type, and numba would compile the
-    right-hand side once for each.
+    it (``inline="always"``), and the compiled loops call it through its address
+    (:class:`RightSide`), so numba types, lowers and optimises the model once. It
+    allocates nothing, so it is compiled without numba's reference-counting runtime
+    (``_nrt=False``, as the contact kernel is): a call then costs no reference-count updates
+    of the model's arrays. Python calls it through :func:`evaluate` or :func:`rhs`, not
+    directly: numba's wrapper of a function compiled without that runtime does not release
+    the reference to ``state`` it takes to unbox it (one leaked reference per call).
     """
+    data, scratch = borrowed_members(state)
     nq = len(scratch.qdd)
     q, qd = y[:nq], y[nq:]
     pose, rotation = scratch.pose, scratch.rotation
@@ -423,10 +433,61 @@ def _evaluate(data, scratch, t, y, contact_wrench, compute_contact):
     accelerations(data, t, q, qd, pose, wrench, scratch.qdd, scratch.reaction)
 
 
-@numba.njit(cache=True)
-def evaluate(data, scratch, t, y):
+class RightSide(NamedTuple):
+    """What the compiled loops (the integrators, :mod:`kneesim.model.record`) need of a
+    model's right-hand side; built by :func:`right_side`.
+
+    The loops call the compiled :func:`_evaluate` through its address
+    (:func:`~kneesim.model.state.call_compiled`) with the state's address, so they neither
+    contain the right-hand side's code nor depend on the model's types: one compiled loop
+    serves every model.
+    """
+
+    function_at: int  # address of the machine code of _evaluate for the state's type
+    state_at: int  # address of the KernelState's record (KernelState.address)
+    qdd: np.ndarray  # the scratch's accelerations, which _evaluate fills
+    contact_wrench: np.ndarray  # the scratch's contact wrench (nb, 3)
+    contact_undamped: bool  # no contact pair has damping: contact depends on the poses alone
+
+
+_EVALUATE_ADDRESSES: dict = {}
+
+
+def evaluate_address(state: KernelState) -> int:
+    """Address of the machine code of :func:`_evaluate` for the type of ``state`` (compiled,
+    or loaded from numba's cache, at the first call for it)."""
+    state_type = numba.typeof(state)
+    found = _EVALUATE_ADDRESSES.get(state_type)
+    if found is None:
+        arguments = (state_type, *EVALUATE_ARGUMENTS)
+        _evaluate.compile(arguments)
+        result = _evaluate.get_compile_result(types.void(*arguments))
+        calling = result.target_context.call_conv
+        declared = calling.get_function_type(types.void, (types.voidptr, *EVALUATE_ARGUMENTS))
+        compiled = calling.get_function_type(types.void, arguments)
+        if str(declared) != str(compiled):  # call_compiled would pass the wrong arguments
+            raise TypeError(f"the compiled right-hand side is {compiled}, not {declared}")
+        found = result.library.get_pointer_to_function(result.fndesc.llvm_func_name)
+        _EVALUATE_ADDRESSES[state_type] = found
+    return found
+
+
+def right_side(data: KernelData, scratch: Scratch) -> tuple[RightSide, KernelState]:
+    """The :class:`RightSide` of ``data`` and ``scratch``, with the KernelState it points
+    to (keep that referenced while a loop runs on it); built at the first call for the pair
+    and kept with its state (:func:`~kneesim.model.state.kernel_state`)."""
+    state = kernel_state(data, scratch)
+    if state.right_side is None:
+        undamped = bool(np.all(data.contact_law[:, 1] == 0.0))
+        state.right_side = RightSide(evaluate_address(state), state.address, scratch.qdd,
+                                     scratch.contact_wrench, undamped)  # fmt: skip
+    return state.right_side, state
+
+
+def evaluate(data: KernelData, scratch: Scratch, t: float, y: np.ndarray) -> None:
     """All forces and accelerations at ``(t, y)``; fills every detail array of ``scratch``."""
-    _evaluate(data, scratch, t, y, scratch.contact_wrench, bool(True))  # noqa: UP018 (not a literal)
+    compiled, _state = right_side(data, scratch)
+    _evaluate_at(compiled, float(t), np.ascontiguousarray(y, dtype=float))
 
 
 @numba.njit(cache=True, inline="always")
@@ -444,43 +505,47 @@ def copy_into(dst, src):
 
 
 @numba.njit(cache=True, inline="always")
-def _derivative(scratch, y, dydt):
-    nq = len(scratch.qdd)
+def _derivative(rhs, y, dydt):
+    nq = len(rhs.qdd)
     for i in range(nq):
         dydt[i] = y[nq + i]
-        dydt[nq + i] = scratch.qdd[i]
-
-
-@numba.njit(cache=True)
-def rhs_into(data, scratch, t, y, dydt):
-    """``dy/dt`` of ``y = [q, dq/dt]`` written into ``dydt`` (the hot path)."""
-    _evaluate(data, scratch, t, y, scratch.contact_wrench, bool(True))  # noqa: UP018 (not a literal)
-    _derivative(scratch, y, dydt)
+        dydt[nq + i] = rhs.qdd[i]
 
 
 @numba.njit(cache=True, inline="always")
-def rhs_into_same_poses(data, scratch, t, y, contact_wrench, dydt):
-    """:func:`rhs_into` at the poses of an earlier evaluation whose contact wrench is given.
+def derivative_into(rhs, t, y, dydt):
+    """``dy/dt`` of ``y = [q, dq/dt]`` written into ``dydt`` (the hot path), ``rhs`` a
+    :class:`RightSide`."""
+    call_compiled(rhs.function_at, rhs.state_at, t, y, rhs.contact_wrench, True)
+    _derivative(rhs, y, dydt)
 
-    For Jacobian columns that perturb only velocities: without contact damping the contact
-    depends on the poses alone, so it is not recomputed (:func:`contact_is_undamped`).
+
+@numba.njit(cache=True, inline="always")
+def derivative_same_poses(rhs, t, y, contact_wrench, dydt):
+    """:func:`derivative_into` at the poses of an earlier evaluation whose contact wrench is
+    given.
+
+    For Jacobian columns that perturb only velocities: without contact damping
+    (``rhs.contact_undamped``) the contact depends on the poses alone, so it is not
+    recomputed.
     """
-    _evaluate(data, scratch, t, y, contact_wrench, bool(False))  # noqa: UP018 (not a literal)
-    _derivative(scratch, y, dydt)
-
-
-@numba.njit(cache=True, inline="always")
-def contact_is_undamped(data):
-    """Whether no contact pair has damping (contact forces independent of velocities)."""
-    for c in range(len(data.contact_law)):
-        if data.contact_law[c, 1] != 0.0:
-            return False
-    return True
+    call_compiled(rhs.function_at, rhs.state_at, t, y, contact_wrench, False)
+    _derivative(rhs, y, dydt)
 
 
 @numba.njit(cache=True)
-def rhs(data, scratch, t, y):
-    """Allocating variant of :func:`rhs_into` for scipy's ``solve_ivp``."""
+def _evaluate_at(rhs, t, y):
+    call_compiled(rhs.function_at, rhs.state_at, t, y, rhs.contact_wrench, True)
+
+
+@numba.njit(cache=True)
+def _rhs(rhs, t, y):
     dydt = np.empty_like(y)
-    rhs_into(data, scratch, t, y, dydt)
+    derivative_into(rhs, t, y, dydt)
     return dydt
+
+
+def rhs(data: KernelData, scratch: Scratch, t: float, y: np.ndarray) -> np.ndarray:
+    """``dy/dt`` at ``(t, y)`` as a new array, for Python callers (scipy's ``solve_ivp``)."""
+    compiled, _state = right_side(data, scratch)
+    return _rhs(compiled, float(t), np.ascontiguousarray(y, dtype=float))

@@ -5,16 +5,41 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from kneesim.model.kernel import body_states, copy_into, evaluate
+from kneesim.model.kernel import KernelData, Scratch, body_states, copy_into, right_side
+from kneesim.model.state import call_compiled, kernel_state
 
 
-@numba.njit(cache=True)
-def record_details(data, scratch, times, states):
+def _trajectory(times, states):
+    return (np.ascontiguousarray(times, dtype=float),
+            np.ascontiguousarray(states, dtype=float))  # fmt: skip
+
+
+def record_details(data: KernelData, scratch: Scratch, times: np.ndarray, states: np.ndarray):
     """Evaluate the model at each ``(times[k], states[k])`` and stack the detail arrays.
 
     Returns ``pose (n, nb, 3)``, ``velocity (n, nb, 3)``, ``fibre (n, nl, F)``,
     ``contact (n, nc, C)``, ``reaction (n, nb, 2)``, ``qdd (n, nq)``.
     """
+    compiled, _state = right_side(data, scratch)
+    return _record_details(compiled, scratch, *_trajectory(times, states))
+
+
+def record_poses(data: KernelData, scratch: Scratch, times: np.ndarray,
+                 states: np.ndarray) -> np.ndarray:
+    """Centre-of-mass poses ``(n, nb, 3)`` along a trajectory: kinematics only, no forces
+    (the same poses :func:`record_details` returns, at a fraction of its cost)."""
+    return _record_poses(kernel_state(data, scratch), *_trajectory(times, states))
+
+
+def record_quadriceps(data: KernelData, scratch: Scratch, times: np.ndarray,
+                      states: np.ndarray) -> np.ndarray:
+    """The quadriceps detail array (kernel ``QF_*`` columns) along a trajectory, ``(n, F)``."""
+    compiled, _state = right_side(data, scratch)
+    return _record_quadriceps(compiled, scratch, *_trajectory(times, states))
+
+
+@numba.njit(cache=True)
+def _record_details(rhs, scratch, times, states):
     n = len(times)
     pose = np.empty((n,) + scratch.pose.shape)
     velocity = np.empty((n,) + scratch.velocity.shape)
@@ -23,7 +48,7 @@ def record_details(data, scratch, times, states):
     reaction = np.empty((n,) + scratch.reaction.shape)
     qdd = np.empty((n,) + scratch.qdd.shape)
     for k in range(n):
-        evaluate(data, scratch, times[k], states[k])
+        call_compiled(rhs.function_at, rhs.state_at, times[k], states[k], rhs.contact_wrench, True)
         copy_into(pose[k], scratch.pose)
         copy_into(velocity[k], scratch.velocity)
         copy_into(fibre[k], scratch.fibre)
@@ -34,9 +59,8 @@ def record_details(data, scratch, times, states):
 
 
 @numba.njit(cache=True)
-def record_poses(data, scratch, times, states):
-    """Centre-of-mass poses ``(n, nb, 3)`` along a trajectory: kinematics only, no forces
-    (the same poses :func:`record_details` returns, at a fraction of its cost)."""
+def _record_poses(state, times, states):
+    data, scratch = state.data, state.scratch
     n = len(times)
     nq = len(scratch.qdd)
     pose = np.empty((n,) + scratch.pose.shape)
@@ -48,11 +72,10 @@ def record_poses(data, scratch, times, states):
 
 
 @numba.njit(cache=True)
-def record_quadriceps(data, scratch, times, states):
-    """The quadriceps detail array (kernel ``QF_*`` columns) along a trajectory, ``(n, F)``."""
+def _record_quadriceps(rhs, scratch, times, states):
     n = len(times)
     quad = np.empty((n,) + scratch.quad.shape)
     for k in range(n):
-        evaluate(data, scratch, times[k], states[k])
+        call_compiled(rhs.function_at, rhs.state_at, times[k], states[k], rhs.contact_wrench, True)
         copy_into(quad[k], scratch.quad)
     return quad
