@@ -6,14 +6,15 @@ n_filled, t_reached, y_reached, status, n_rhs, n_accepted, n_rejected, h_next,
 n_jacobians)``.
 
 What a first use without a numba cache compiles: the right-hand side once
-(``kernel._evaluate``) and each loop once, with the finite-difference Jacobian and the
-Rosenbrock start inlined into it (``inline="always"``): every separately compiled function
-costs ~0.5 s of such a start. The loops call the right-hand side through its address
-(a :class:`~kneesim.model.kernel.RightSide`), so they do not contain its code (LLVM would
-otherwise optimise it again in each) and do not depend on the model's types: one compiled
-loop serves the two-body nervous leg and the three-body knee extension alike
-(docs/speed.md, "Start-up"). The steppers' small helpers (``kneesim.solvers``) stay
-functions of their own: inlined into the three loops they cost as much as they save.
+(``kernel._evaluate``) and each loop once. The loops call the right-hand side through its
+address (a :class:`~kneesim.model.kernel.RightSide`), so they do not contain its code (LLVM
+would otherwise optimise it again in each) and do not depend on the model's types: one
+compiled loop serves the two-body nervous leg and the three-body knee extension alike. The
+finite-difference Jacobian, the Rosenbrock start and the derivative helpers
+(``kernel.derivative_into``) are therefore compiled once as functions of their own, shared
+by the loops: inlined into each call site, as they had to be while every function that
+called the right-hand side re-optimised it, they made the loops' own compilation about 7 s
+longer (docs/speed.md, "Start-up").
 """
 
 from __future__ import annotations
@@ -142,7 +143,7 @@ def integrate_samples(rhs, t0, y0, t_eval, rtol, atol, h_max, max_steps,
     return samples, filled, t, y, status, n_rhs, n_acc, n_rej, h, 0
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def _jacobian(rhs, t, y, f0, contact0, jac, dfdt, work, fwork):
     """Forward-difference ``df/dy`` and ``df/dt`` at ``(t, y)``.
 
@@ -168,7 +169,7 @@ def _jacobian(rhs, t, y, f0, contact0, jac, dfdt, work, fwork):
         dfdt[i] = (fwork[i] - f0[i]) / step_t
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def _linearised_start(rhs, samples, t0, y0, t_eval, h_max, first_step, f0):
     """Common start of the two Rosenbrock loops: :func:`_start`, ``f0 = f(t0, y0)`` with its
     contact wrench (the finite-difference Jacobian reuses it), and the status of ``f0``."""

@@ -512,7 +512,7 @@ def _derivative(rhs, y, dydt):
         dydt[nq + i] = rhs.qdd[i]
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def derivative_into(rhs, t, y, dydt):
     """``dy/dt`` of ``y = [q, dq/dt]`` written into ``dydt`` (the hot path), ``rhs`` a
     :class:`RightSide`."""
@@ -520,7 +520,7 @@ def derivative_into(rhs, t, y, dydt):
     _derivative(rhs, y, dydt)
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def derivative_same_poses(rhs, t, y, contact_wrench, dydt):
     """:func:`derivative_into` at the poses of an earlier evaluation whose contact wrench is
     given.
