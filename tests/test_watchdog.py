@@ -220,10 +220,12 @@ sweep:
   models: [elastic]
   analysis: {modes: false}
 """
+# min_periods beyond max_duration_s: every case runs its 30 s of simulated time (seconds of
+# wall time), so the 0.5-s limit lands inside the first case however fast the cases run
 RUN = """\
 exercise: nervous_leg
 excitation: {frequencies_hz: [30, 35, 40]}
-steady_state: {min_periods: 30, max_duration_s: 2.0, samples_per_period: 40}
+steady_state: {min_periods: 10000, max_duration_s: 30.0, samples_per_period: 40}
 """
 
 
