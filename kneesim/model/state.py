@@ -4,9 +4,9 @@ The right-hand side reads ~70 arrays (:class:`~kneesim.model.kernel.KernelData` 
 contact outlines, and the per-process :class:`~kneesim.model.kernel.Scratch`). numba passes
 a tuple of arrays to a compiled function as all of its arrays' fields, one argument each,
 and unboxes each array at every call from Python; every compiled function that takes the
-two tuples therefore carries several thousand lines of argument code, which LLVM optimises
-again in each (most of a first use's compile time: docs/speed.md, "Start-up"), and every
-call from Python costs ~20 us of unboxing.
+two tuples therefore carries several thousand lines of argument code, compiled again in
+each, and every call from Python costs ~20 us of unboxing (docs/speed.md, "One record for
+the model").
 
 A :class:`KernelState` holds the two tuples in one reference-counted heap record (a numba
 ``StructRef``): compiled functions take that one pointer. It is built once per
