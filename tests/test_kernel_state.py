@@ -86,3 +86,13 @@ def test_an_error_in_the_right_hand_side_reaches_the_caller_of_the_loop(model):
     broken = model.data._replace(fibre_constants=constants)
     with pytest.raises(ZeroDivisionError):
         integrate(broken, model.scratch(), 0.0, np.zeros(2), np.array([1e-3]), SHORT)
+
+
+@pytest.mark.parametrize("method", ["dopri5", "rosenbrock23", "ros34pw2"])
+def test_a_model_without_a_free_coordinate_integrates_to_the_end(knee, method):
+    # every body fixed: an empty state, whose step error is 0, not a division by its size
+    fixed = assemble(knee, WITH_PATELLA, None, True)
+    t_eval = np.linspace(0.0, 0.01, 11)[1:]
+    seg = integrate(fixed.data, fixed.scratch(), 0.0, np.zeros(0), t_eval,
+                    SolverOptions(method=method))  # fmt: skip
+    assert seg.ok and seg.n_filled == len(t_eval) and seg.samples.shape == (len(t_eval), 0)

@@ -64,7 +64,10 @@ def step_guard(n_steps, max_steps, h, t, min_relative_step):
 
 @numba.njit(cache=True)
 def error_norm(err, y0, y1, rtol, atol):
-    """RMS of the error scaled by ``atol + rtol max(|y0|, |y1|)``."""
+    """RMS of the error scaled by ``atol + rtol max(|y0|, |y1|)`` (0 for an empty state: a
+    model whose bodies are all fixed has nothing to be in error)."""
+    if len(err) == 0:
+        return 0.0
     total = 0.0
     for i in range(len(err)):
         scale = atol + rtol * max(abs(y0[i]), abs(y1[i]))
