@@ -64,7 +64,8 @@ def _start(samples, t0, y0, t_eval, h_max, first_step):
 @numba.njit(cache=True)
 def integrate_samples(rhs, t0, y0, t_eval, rtol, atol, h_max, max_steps,
                       first_step=0.0):
-    """Integrate from ``t0`` and return the states at ``t_eval`` (increasing, >= t0).
+    """Integrate the model ``rhs`` (a :class:`~kneesim.model.kernel.RightSide`) from ``t0``
+    and return the states at ``t_eval`` (increasing, >= t0).
 
     Returns ``(samples, n_filled, t_reached, y_reached, status, n_rhs, n_accepted, n_rejected,
     h_next, n_jacobians)`` (no Jacobians here: 0). On failure ``samples[:n_filled]`` holds

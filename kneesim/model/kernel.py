@@ -487,7 +487,7 @@ def right_side(data: KernelData, scratch: Scratch) -> tuple[RightSide, KernelSta
 def evaluate(data: KernelData, scratch: Scratch, t: float, y: np.ndarray) -> None:
     """All forces and accelerations at ``(t, y)``; fills every detail array of ``scratch``."""
     compiled, _state = right_side(data, scratch)
-    _evaluate_at(compiled, float(t), np.ascontiguousarray(y, dtype=float))
+    evaluate_right_side(compiled, float(t), np.ascontiguousarray(y, dtype=float))
 
 
 @numba.njit(cache=True, inline="always")
@@ -512,11 +512,18 @@ def _derivative(rhs, y, dydt):
         dydt[nq + i] = rhs.qdd[i]
 
 
+@numba.njit(cache=True, inline="always")
+def evaluate_right_side(rhs, t, y):
+    """All forces and accelerations at ``(t, y)`` of the model ``rhs`` (a
+    :class:`RightSide`) points to, into its scratch: the call every compiled loop makes."""
+    call_compiled(rhs.function_at, rhs.state_at, t, y, rhs.contact_wrench, True)
+
+
 @numba.njit(cache=True)
 def derivative_into(rhs, t, y, dydt):
     """``dy/dt`` of ``y = [q, dq/dt]`` written into ``dydt`` (the hot path), ``rhs`` a
     :class:`RightSide`."""
-    call_compiled(rhs.function_at, rhs.state_at, t, y, rhs.contact_wrench, True)
+    evaluate_right_side(rhs, t, y)
     _derivative(rhs, y, dydt)
 
 
@@ -531,11 +538,6 @@ def derivative_same_poses(rhs, t, y, contact_wrench, dydt):
     """
     call_compiled(rhs.function_at, rhs.state_at, t, y, contact_wrench, False)
     _derivative(rhs, y, dydt)
-
-
-@numba.njit(cache=True)
-def _evaluate_at(rhs, t, y):
-    call_compiled(rhs.function_at, rhs.state_at, t, y, rhs.contact_wrench, True)
 
 
 @numba.njit(cache=True)

@@ -5,8 +5,15 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from kneesim.model.kernel import KernelData, Scratch, body_states, copy_into, right_side
-from kneesim.model.state import call_compiled, kernel_state
+from kneesim.model.kernel import (
+    KernelData,
+    Scratch,
+    body_states,
+    copy_into,
+    evaluate_right_side,
+    right_side,
+)
+from kneesim.model.state import kernel_state
 
 
 def _trajectory(times, states):
@@ -48,7 +55,7 @@ def _record_details(rhs, scratch, times, states):
     reaction = np.empty((n,) + scratch.reaction.shape)
     qdd = np.empty((n,) + scratch.qdd.shape)
     for k in range(n):
-        call_compiled(rhs.function_at, rhs.state_at, times[k], states[k], rhs.contact_wrench, True)
+        evaluate_right_side(rhs, times[k], states[k])
         copy_into(pose[k], scratch.pose)
         copy_into(velocity[k], scratch.velocity)
         copy_into(fibre[k], scratch.fibre)
@@ -76,6 +83,6 @@ def _record_quadriceps(rhs, scratch, times, states):
     n = len(times)
     quad = np.empty((n,) + scratch.quad.shape)
     for k in range(n):
-        call_compiled(rhs.function_at, rhs.state_at, times[k], states[k], rhs.contact_wrench, True)
+        evaluate_right_side(rhs, times[k], states[k])
         copy_into(quad[k], scratch.quad)
     return quad

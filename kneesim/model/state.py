@@ -59,8 +59,10 @@ class KernelState(structref.StructRefProxy):
 structref.define_proxy(KernelState, KernelStateType, ["data", "scratch"])
 
 
-def _make_state(data, scratch):  # typed and compiled by the overload below
-    raise NotImplementedError("only for compiled code")
+def _make_state(data, scratch):
+    """A new record of ``data`` and ``scratch``: in compiled code the overload below, in
+    Python the same record through :class:`KernelState`."""
+    return KernelState(data, scratch)
 
 
 @overload(_make_state)
