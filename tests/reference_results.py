@@ -7,8 +7,10 @@ from pathlib import Path
 import pytest
 
 
-def assert_matches_reference(path: Path, results: dict, rtol: float, atol: float) -> None:
-    """``results`` (label -> name -> number or list) against the JSON at ``path``.
+def assert_matches_reference(path: Path, results: dict, rtol: float, atol: float,
+                             key_rtol: dict[str, float] | None = None) -> None:  # fmt: skip
+    """``results`` (label -> name -> number or list) against the JSON at ``path``, to
+    ``rtol`` and ``atol``, or to ``key_rtol[name]`` (relative) for the names it lists.
 
     With ``KNEESIM_REGENERATE`` set, write ``results`` there instead and skip.
     """
@@ -20,4 +22,5 @@ def assert_matches_reference(path: Path, results: dict, rtol: float, atol: float
     for label, values in stored.items():
         assert set(values) == set(results[label]), label
         for key, expected in values.items():
-            assert results[label][key] == pytest.approx(expected, rel=rtol, abs=atol), (label, key)
+            rel = (key_rtol or {}).get(key, rtol)
+            assert results[label][key] == pytest.approx(expected, rel=rel, abs=atol), (label, key)

@@ -28,6 +28,8 @@ from kneesim.forces.contact import (
     CHUNK_SEGMENTS,
     DEFAULT_N_COARSE,
     FIELD_AREA,
+    GREEN_COEFFICIENTS,
+    GREEN_ROWS,
     MAX_REGIONS,
     MIN_N_COARSE,
     POLYNOMIAL_DEGREE,
@@ -37,6 +39,7 @@ from kneesim.forces.contact import (
     ContactCurve,
     CurveArrays,
     OverlapRegion,
+    _arc_integrals,
     _chords_within,
     _classify_vertex,
     _crossing_newton,
@@ -344,13 +347,14 @@ def test_record_holds_the_prepared_arrays():
     record = tibia.arrays
     assert isinstance(record, CurveArrays)
     names = [f.name for f in fields(ContactCurve)][1:]  # without the name
-    assert list(CurveArrays._fields) == [*names[:-3], "polynomial"]
-    for name in names[:-3]:
+    assert list(CurveArrays._fields) == [*names[:-4], "polynomial"]
+    for name in names[:-4]:
         assert getattr(record, name) is getattr(tibia, name)
     polynomial = record.polynomial
     assert isinstance(polynomial, ChunkPolynomial)
     assert polynomial.u0 is tibia.taylor_u0
     assert polynomial.x is tibia.taylor_x and polynomial.y is tibia.taylor_y
+    assert polynomial.green is tibia.taylor_green
     assert polynomial.chunks_per_u == (tibia.n_coarse - 1) / CHUNK_SEGMENTS
     assert list(inspect.signature(overlap_regions.py_func).parameters) == [
         "curve_a", "pose_a", "curve_b", "pose_b", "out"]  # fmt: skip
@@ -361,6 +365,8 @@ def test_prepared_arrays_are_read_only_and_sized():
     assert femur.n_coarse == DEFAULT_N_COARSE
     assert femur.segment_radius.shape == (DEFAULT_N_COARSE - 1,)
     assert femur.taylor_x.shape[0] == femur.chunk_radius.shape[0] == femur.taylor_u0.shape[0]
+    assert femur.taylor_green.shape == (femur.chunk_radius.shape[0], GREEN_COEFFICIENTS,
+                                        GREEN_ROWS)  # fmt: skip
     for array in (*femur.arrays[1:-1], *femur.arrays.polynomial[:-1]):
         assert not array.flags.writeable
 
@@ -383,6 +389,52 @@ def test_chunk_expansion_is_the_polynomial_to_rounding():
             for c in (FEMUR.x_coefficients, FEMUR.y_coefficients)
         ]
         np.testing.assert_allclose(point, exact, rtol=0.0, atol=1e-16)
+
+
+ARC_QUADRATURE_NODES = 24
+"""Gauss-Legendre nodes of the arc oracle: exact to degree 47, against integrands of degree 29."""
+
+
+def _quadrature_arc_integrals(curve: BoneCurve, u_from, u_to, theta, d):
+    """Oracle of ``_arc_integrals``: Gauss-Legendre quadrature of the monomial polynomial
+    placed as ``R(theta) P + d``, in one piece (independent of the chunks and tables)."""
+    nodes, weights = np.polynomial.legendre.leggauss(ARC_QUADRATURE_NODES)
+    half, mid = 0.5 * (u_to - u_from), 0.5 * (u_to + u_from)
+    u = mid + half * nodes
+    polyval, polyder = np.polynomial.polynomial.polyval, np.polynomial.polynomial.polyder
+    p = np.stack([polyval(u, curve.x_coefficients), polyval(u, curve.y_coefficients)])
+    dp = np.stack([polyval(u, polyder(curve.x_coefficients)),
+                   polyval(u, polyder(curve.y_coefficients))]) * half  # fmt: skip
+    rotation = np.array([[np.cos(theta), -np.sin(theta)], [np.sin(theta), np.cos(theta)]])
+    x, y = rotation @ p + np.asarray(d)[:, None]
+    dx, dy = rotation @ dp
+    return (weights @ (x * dy - y * dx), weights @ (x * x * dy), weights @ (y * y * dx))
+
+
+@settings(max_examples=300, deadline=None)
+@given(name=st.sampled_from(["femur", "tibia"]), u_from=st.floats(0.0, 1.0),
+       length=st.floats(-0.4, 0.4), theta=st.floats(-np.pi, np.pi),
+       offset_x=st.floats(-0.05, 0.05), offset_y=st.floats(-0.05, 0.05))  # fmt: skip
+def test_closed_form_arc_integrals_match_quadrature(name, u_from, length, theta, offset_x,
+                                                    offset_y):  # fmt: skip
+    """Green's integrals of a placed arc in closed form (the chunks' tabulated
+    antiderivatives, one chunk's expansion or chunk by chunk, either direction) equal
+    Gauss-Legendre quadrature of the monomial polynomial; placed near the origin, as the
+    kernel places them (coordinates relative to an intersection)."""
+    u_to = min(max(u_from + length, 0.0), 1.0)
+    curve, arrays = SOURCE[name], PREPARED[name].arrays
+    middle = curve.local_points([0.5 * (u_from + u_to)])[0]
+    rotated = np.array([[np.cos(theta), -np.sin(theta)], [np.sin(theta), np.cos(theta)]]) @ middle
+    d = np.array([offset_x, offset_y]) * abs(u_to - u_from) - rotated
+    closed = _arc_integrals(arrays.polynomial, u_from, u_to, np.cos(theta), np.sin(theta), *d)
+    reference = _quadrature_arc_integrals(curve, u_from, u_to, theta, d)
+    # the monomial evaluation of the oracle is good to ~1e-13 m, its integrals to that times
+    # the arc's size (and the size squared for the moments)
+    ends = curve.local_points([u_from, u_to])
+    size = np.hypot(*(ends[1] - ends[0])) + 1e-3
+    atols = (1e-13 * size, 1e-13 * size**2, 1e-13 * size**2)
+    for value, expected, atol in zip(closed, reference, atols, strict=True):
+        assert value == pytest.approx(expected, rel=1e-10, abs=atol)
 
 
 DENSE_SAMPLES_PER_SEGMENT = 200

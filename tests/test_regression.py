@@ -39,6 +39,13 @@ REFERENCES = {
 #: the round-off differences between machines, library builds and contact bracketing
 #: resolutions (which move the adaptive step sequence; seen: 5e-9 rad of phase).
 RTOL, ATOL = 1e-6, 1e-8
+#: Except the peak fibre forces: a sampled maximum of a force with kinks (slack onset, the
+#: clipped strain-rate factor) moves with the step sequence more than the amplitudes do.
+#: Measured at the test's rtol 1e-8: changing atol by one ulp (1e-11 -> 1.0000000000000001e-11)
+#: moved the Table 5 knee's ACL 10 % ACLant peak by 1.4e-6 relative, a change of the contact
+#: quadrature at round-off (1e-13 relative in the areas) by 1.5e-5, while at rtol 1e-10 both
+#: versions agree to 2e-10; the amplitudes and phases moved by < 2e-7.
+PEAK_FORCE_RTOL = 1e-4
 
 CASES = [
     # (label, deficiencies, viscoelastic, frequency [Hz], periods)
@@ -73,4 +80,5 @@ def compute(knee):
 def test_matches_stored_reference(parameter_set):
     params, profiles, _ = load_parameter_set(parameter_set_path(parameter_set))
     knee = build_knee_model(params, profiles)
-    assert_matches_reference(REFERENCES[parameter_set], compute(knee), RTOL, ATOL)
+    assert_matches_reference(REFERENCES[parameter_set], compute(knee), RTOL, ATOL,
+                             key_rtol={"peak_fibre_force_n": PEAK_FORCE_RTOL})  # fmt: skip

@@ -62,12 +62,24 @@ the chunk's middle ``u0`` (``|u - u0| <= 1/16``); evaluated there it is accurate
     A_k = 1/2 closed-integral (x dy - y dx)
     A_k c_k,x = closed-integral x^2 / 2 dy,    A_k c_k,y = -closed-integral y^2 / 2 dx
 
-The placed curves are degree-10 polynomials in their own parameter, so the integrands are
-polynomials of degree <= 29 and :data:`GAUSS_LEGENDRE_NODES` = 16 Gauss-Legendre nodes per
-arc (exact to degree 31) evaluate them exactly up to rounding. Coordinates are taken relative
-to ``I_k`` to avoid cancellation for tiny lenses. A pair is a lens only if B's arc runs the
-way B's material side requires (``s_A = s_B sign(v_k - v_k+1)``), no other intersection lies
-between ``v_k`` and ``v_k+1`` on B, and the signed area has the orientation of A's material.
+Coordinates are taken relative to ``I_k`` to avoid cancellation for tiny lenses. Each arc's
+integrals are evaluated in closed form. On an arc, the placed curve is ``X = R q(t) + e``:
+``q(t) = P(u0 + t) - P(u0)`` is a chunk's expansion without its constant term, ``R`` the
+rotation of the curve's body into B's frame and ``e`` a constant. Expanding the integrands in
+``q`` and ``dq`` leaves ten integrals of ``q`` alone. Seven of them are exact differentials
+(``q_x dq_x``, ``q_x^2 dq_x``, and ``d(q_x q_y) = q_x dq_y + q_y dq_x``, ``d(q_x^2 q_y) =
+2 q_x q_y dq_x + q_x^2 dq_y``, ...), so they follow from ``q`` at the arc's ends. Three are
+not: ``integral q_x dq_y``, ``integral q_x q_y dq_x`` and ``integral q_x q_y dq_y``. Their
+antiderivatives (polynomials of degree <= 30 in ``t``) are tabulated per chunk at preparation
+(``taylor_green``). So an arc costs its end values, not quadrature nodes, and the result is
+exact up to rounding, as a Gauss-Legendre rule of 16 nodes (exact to degree 31 for these
+degree-29 integrands) would be. An arc no longer than a chunk is evaluated in the expansion
+of the chunk holding its middle (``|t|`` at most one chunk length); a longer one chunk by
+chunk.
+
+A pair is a lens only if B's arc runs the way B's material side requires (``s_A = s_B
+sign(v_k - v_k+1)``), no other intersection lies between ``v_k`` and ``v_k+1`` on B, and the
+signed area has the orientation of A's material.
 
 Deliberately not modelled
 -------------------------
@@ -132,9 +144,12 @@ MAX_INTERSECTIONS = 4 * MAX_REGIONS
 INTERSECTION_FIELDS = 5
 _INT_U, _INT_V, _INT_X, _INT_Y, _INT_ENTRY = range(INTERSECTION_FIELDS)
 
-GAUSS_LEGENDRE_NODES = 16
-"""Exact for polynomial integrands of degree <= 31; Green's integrands have degree <= 29."""
-_GL_NODES, _GL_WEIGHTS = np.polynomial.legendre.leggauss(GAUSS_LEGENDRE_NODES)
+GREEN_ROWS = 3
+"""Columns of a chunk's antiderivative table: ``integral q_x dq_y``, ``integral q_x q_y dq_x``
+and ``integral q_x q_y dq_y`` (see "Area and centroid")."""
+GREEN_COEFFICIENTS = 3 * POLYNOMIAL_DEGREE + 1
+"""The antiderivative of a product of two curve coordinates and a derivative has degree
+``3 * 10 - 1 + 1 = 30``."""
 
 VERTEX_PROJECTION_TOL_M = 1e-10
 """Foot-point Newton step [m] that ends a vertex classification. ``g`` is stationary in the
@@ -191,12 +206,14 @@ CIRCLE_RADIUS_PAD_M = 1e-9
 
 class ChunkPolynomial(NamedTuple):
     """A curve's polynomial as the kernel evaluates it: the chunk expansions of
-    :class:`ContactCurve` (``taylor_u0``, ``taylor_x``, ``taylor_y``) and ``chunks_per_u`` =
-    ``(n - 1) / CHUNK_SEGMENTS``, the chunks per unit ``u`` [-] (maps ``u`` to its chunk)."""
+    :class:`ContactCurve` (``taylor_u0``, ``taylor_x``, ``taylor_y``), their Green's
+    antiderivatives (``taylor_green``) and ``chunks_per_u`` = ``(n - 1) / CHUNK_SEGMENTS``,
+    the chunks per unit ``u`` [-] (maps ``u`` to its chunk)."""
 
     u0: NDArray[np.float64]
     x: NDArray[np.float64]
     y: NDArray[np.float64]
+    green: NDArray[np.float64]
     chunks_per_u: float
 
 
@@ -232,6 +249,11 @@ class ContactCurve:
         The outline polynomial re-expanded about ``taylor_u0``, ``X(u) = sum_k c_k (u -
         u0)^k`` [m], lowest power first (row 0), and the coefficients of its first (row 1)
         and second (row 2) derivative.
+    taylor_green : (m, 31, 3) array
+        Per chunk, the coefficients (lowest power first, one row per power) of the
+        antiderivatives in ``t = u - u0`` (zero at ``t = 0``) of ``q_x q_y'``, ``q_x q_y
+        q_x'`` and ``q_x q_y q_y'`` (the columns), with ``q(t) = P(u0 + t) - P(u0)`` [m^2,
+        m^3, m^3] (:data:`GREEN_ROWS`; "Area and centroid" above).
     """
 
     name: str
@@ -248,13 +270,15 @@ class ContactCurve:
     taylor_u0: NDArray[np.float64]
     taylor_x: NDArray[np.float64]
     taylor_y: NDArray[np.float64]
+    taylor_green: NDArray[np.float64]
 
     @property
     def arrays(self) -> CurveArrays:
         """This curve's record for the compiled kernel (:func:`overlap_regions`)."""
         polynomial = ChunkPolynomial(
-            self.taylor_u0, self.taylor_x, self.taylor_y, (self.n_coarse - 1) / CHUNK_SEGMENTS
-        )
+            self.taylor_u0, self.taylor_x, self.taylor_y, self.taylor_green,
+            (self.n_coarse - 1) / CHUNK_SEGMENTS,
+        )  # fmt: skip
         return CurveArrays(
             *(getattr(self, name) for name in CurveArrays._fields[:-1]), polynomial=polynomial
         )
@@ -271,7 +295,8 @@ class ContactCurve:
 
 #: Fields of :class:`ContactCurve` that :class:`CurveArrays` holds as they are (all but the
 #: name and the chunk expansions).
-_RECORD_FIELDS = [(f.name, f.type) for f in fields(ContactCurve)][1:-3]
+_RECORD_FIELDS = [(f.name, f.type) for f in fields(ContactCurve) if f.name != "name"
+                  and not f.name.startswith("taylor_")]  # fmt: skip
 
 CurveArrays = NamedTuple("CurveArrays", [*_RECORD_FIELDS, ("polynomial", ChunkPolynomial)])
 CurveArrays.__doc__ = """One outline's compiled data: the record the overlap kernel takes per curve.
@@ -339,6 +364,38 @@ def _derivative_table(coefficients: NDArray[np.float64]) -> NDArray[np.float64]:
     for row in range(1, DERIVATIVE_ROWS):
         d = np.polynomial.polynomial.polyder(table[row - 1])
         table[row, : d.size] = d
+    return table
+
+
+def _green_table(x_coefficients: NDArray[np.float64],
+                 y_coefficients: NDArray[np.float64]) -> NDArray[np.float64]:  # fmt: skip
+    """``(GREEN_COEFFICIENTS, GREEN_ROWS)`` antiderivatives of one chunk expansion (see
+    :class:`ContactCurve`, ``taylor_green``), computed exactly from the rounded expansion
+    coefficients, then rounded."""
+    qx = [Fraction(0)] + [Fraction(float(c)) for c in x_coefficients[1:]]
+    qy = [Fraction(0)] + [Fraction(float(c)) for c in y_coefficients[1:]]
+
+    def times(a: list[Fraction], b: list[Fraction]) -> list[Fraction]:
+        out = [Fraction(0)] * (len(a) + len(b) - 1)
+        for i, ai in enumerate(a):
+            if ai:
+                for j, bj in enumerate(b):
+                    out[i + j] += ai * bj
+        return out
+
+    def derivative(a: list[Fraction]) -> list[Fraction]:
+        return [k * a[k] for k in range(1, len(a))]
+
+    def antiderivative(a: list[Fraction]) -> list[Fraction]:
+        return [Fraction(0)] + [a[k] / (k + 1) for k in range(len(a))]
+
+    qxy = times(qx, qy)
+    table = np.zeros((GREEN_COEFFICIENTS, GREEN_ROWS))
+    integrands = (times(qx, derivative(qy)), times(qxy, derivative(qx)),
+                  times(qxy, derivative(qy)))  # fmt: skip
+    for row, integrand in enumerate(integrands):
+        coefficients = antiderivative(integrand)
+        table[: len(coefficients), row] = [float(c) for c in coefficients]
     return table
 
 
@@ -504,6 +561,9 @@ def _prepared(name: str, x_bytes: bytes, y_bytes: bytes, material_side: int,
         taylor_u0=_read_only(taylor_u0),
         taylor_x=_read_only(taylor_x),
         taylor_y=_read_only(taylor_y),
+        taylor_green=_read_only(
+            [_green_table(tx[0], ty[0]) for tx, ty in zip(taylor_x, taylor_y, strict=True)]
+        ),
     )
 
 
@@ -842,6 +902,106 @@ def _segment_integrals(px, py, qx, qy):
 
 
 @numba.njit(**_JIT)
+def _chunk_arc_integrals(poly, k, t0, t1, c, s, dx, dy):
+    """Green's integrals ``(integral X dY - Y dX, integral X^2 dY, integral Y^2 dX)`` of the
+    arc ``t0 -> t1`` of chunk ``k``'s expansion, placed as ``X = R P + d`` (``R`` the rotation
+    by ``(c, s)``) [m^2, m^3, m^3]; in closed form from ``taylor_green`` (module docstring).
+
+    Every change over the arc (of ``q`` and of the tabulated antiderivatives) is computed as
+    ``(t1 - t0)`` times the polynomial's divided difference, by a Horner recurrence run
+    alongside the one for the value at ``t0`` (``a_j = c_j + t0 a_j+1``, ``d_j = t1 d_j+1 +
+    a_j+1``, change ``(t1 - t0) d_0``). Its rounding is relative to the change, not to the
+    values at the ends, which are as large as a chunk is long.
+    """
+    x_row = poly.x[k, 0]
+    y_row = poly.y[k, 0]
+    h = t1 - t0
+    ax = x_row[N_COEFFICIENTS - 1]
+    ay = y_row[N_COEFFICIENTS - 1]
+    dx_diff = dy_diff = 0.0
+    for j in range(N_COEFFICIENTS - 2, 0, -1):
+        dx_diff = t1 * dx_diff + ax
+        dy_diff = t1 * dy_diff + ay
+        ax = x_row[j] + t0 * ax
+        ay = y_row[j] + t0 * ay
+    qx0 = t0 * ax  # q = P - P(u0) has no constant term
+    qy0 = t0 * ay
+    dqx = h * (t1 * dx_diff + ax)
+    dqy = h * (t1 * dy_diff + ay)
+    qx1 = qx0 + dqx
+    qy1 = qy0 + dqy
+    green = poly.green[k]
+    g0 = green[GREEN_COEFFICIENTS - 1, 0]
+    g1 = green[GREEN_COEFFICIENTS - 1, 1]
+    g2 = green[GREEN_COEFFICIENTS - 1, 2]
+    d0 = d1 = d2 = 0.0
+    for j in range(GREEN_COEFFICIENTS - 2, -1, -1):
+        d0 = t1 * d0 + g0
+        d1 = t1 * d1 + g1
+        d2 = t1 * d2 + g2
+        g0 = green[j, 0] + t0 * g0
+        g1 = green[j, 1] + t0 * g1
+        g2 = green[j, 2] + t0 * g2
+    # the three tabulated integrals (q_i dq_j: qij; q_i q_j dq_k: mijk), then the seven exact
+    # differentials, each factored so that it is a product of changes
+    qxy = h * d0
+    mxyx = h * d1
+    mxyy = h * d2
+    qxx = 0.5 * dqx * (qx0 + qx1)
+    qyy = 0.5 * dqy * (qy0 + qy1)
+    qyx = (qx1 * dqy + qy0 * dqx) - qxy
+    mxxx = dqx * (qx1 * qx1 + qx1 * qx0 + qx0 * qx0) / 3.0
+    myyy = dqy * (qy1 * qy1 + qy1 * qy0 + qy0 * qy0) / 3.0
+    mxxy = (qx1 * qx1 * dqy + qy0 * (qx1 + qx0) * dqx) - 2.0 * mxyx
+    myyx = (qy1 * qy1 * dqx + qx0 * (qy1 + qy0) * dqy) - 2.0 * mxyy
+    # X = a . q + ex, Y = b . q + ey with the rows a = (c, -s), b = (s, c) of R
+    ex = c * x_row[0] - s * y_row[0] + dx
+    ey = s * x_row[0] + c * y_row[0] + dy
+    a_dq = c * dqx - s * dqy
+    b_dq = s * dqx + c * dqy
+    cross = (qxy - qyx) + ex * b_dq - ey * a_dq
+    # (a.q)^2 (b.dq), (a.q)(b.dq); (b.q)^2 (a.dq), (b.q)(a.dq), each expanded in the m and q
+    aa_b = (c * c * (s * mxxx + c * mxxy) - 2.0 * c * s * (s * mxyx + c * mxyy)
+            + s * s * (s * myyx + c * myyy))  # fmt: skip
+    a_b = c * s * qxx + c * c * qxy - s * s * qyx - s * c * qyy
+    bb_a = (s * s * (c * mxxx - s * mxxy) + 2.0 * s * c * (c * mxyx - s * mxyy)
+            + c * c * (c * myyx - s * myyy))  # fmt: skip
+    b_a = s * c * qxx - s * s * qxy + c * c * qyx - c * s * qyy
+    x2_dy = aa_b + 2.0 * ex * a_b + ex * ex * b_dq
+    y2_dx = bb_a + 2.0 * ey * b_a + ey * ey * a_dq
+    return cross, x2_dy, y2_dx
+
+
+@numba.njit(**_JIT)
+def _arc_integrals(poly, u_from, u_to, c, s, dx, dy):
+    """:func:`_chunk_arc_integrals` of the arc ``u_from -> u_to`` (either direction): in the
+    expansion of the chunk holding its middle if it is no longer than a chunk, else chunk by
+    chunk."""
+    lo = min(u_from, u_to)
+    hi = max(u_from, u_to)
+    sign = 1.0 if u_to >= u_from else -1.0
+    per_u = poly.chunks_per_u
+    last = poly.u0.shape[0] - 1
+    if (hi - lo) * per_u <= 1.0:
+        k = min(max(int(0.5 * (lo + hi) * per_u), 0), last)
+        cross, x2_dy, y2_dx = _chunk_arc_integrals(
+            poly, k, lo - poly.u0[k], hi - poly.u0[k], c, s, dx, dy
+        )
+        return sign * cross, sign * x2_dy, sign * y2_dx
+    cross = x2_dy = y2_dx = 0.0
+    first = min(max(int(lo * per_u), 0), last)
+    final = min(max(int(hi * per_u), 0), last)
+    for k in range(first, final + 1):
+        start = lo if k == first else k / per_u
+        end = hi if k == final else (k + 1) / per_u
+        piece = _chunk_arc_integrals(poly, k, start - poly.u0[k], end - poly.u0[k], c, s, dx, dy)
+        cross += piece[0]
+        x2_dy += piece[1]
+        y2_dx += piece[2]
+    return sign * cross, sign * x2_dy, sign * y2_dx
+
+
+@numba.njit(**_JIT)
 def _lens_integrals(u_start, u_end, v_end, v_start, ox, oy, ex, ey, rel, poly_a, poly_b):
     """Green's-theorem area and first moments of the loop ``A: u_start -> u_end`` then
     ``B: v_end -> v_start`` (B's frame, coordinates relative to ``(ox, oy)`` = ``P_A(u_start)``;
@@ -858,33 +1018,11 @@ def _lens_integrals(u_start, u_end, v_end, v_start, ox, oy, ex, ey, rel, poly_a,
     start_x, start_y, _dx, _dy, _ddx, _ddy = _evaluate(poly_b, v_start)
     twice_area, x2_dy, y2_dx = _segment_integrals(ex - ox, ey - oy, end_x - ox, end_y - oy)
     closing = _segment_integrals(start_x - ox, start_y - oy, 0.0, 0.0)
-    twice_area += closing[0]
-    x2_dy += closing[1]
-    y2_dx += closing[2]
-    half = 0.5 * (u_end - u_start)
-    mid = 0.5 * (u_end + u_start)
-    for j in range(GAUSS_LEGENDRE_NODES):
-        x, y, dx, dy, _ddx, _ddy = _evaluate(poly_a, mid + half * _GL_NODES[j])
-        px = c * x - s * y + tx - ox
-        py = s * x + c * y + ty - oy
-        dpx = (c * dx - s * dy) * half
-        dpy = (s * dx + c * dy) * half
-        w = _GL_WEIGHTS[j]
-        twice_area += w * (px * dpy - py * dpx)
-        x2_dy += w * px * px * dpy
-        y2_dx += w * py * py * dpx
-    half = 0.5 * (v_start - v_end)
-    mid = 0.5 * (v_start + v_end)
-    for j in range(GAUSS_LEGENDRE_NODES):
-        x, y, dx, dy, _ddx, _ddy = _evaluate(poly_b, mid + half * _GL_NODES[j])
-        px = x - ox
-        py = y - oy
-        dpx = dx * half
-        dpy = dy * half
-        w = _GL_WEIGHTS[j]
-        twice_area += w * (px * dpy - py * dpx)
-        x2_dy += w * px * px * dpy
-        y2_dx += w * py * py * dpx
+    on_a = _arc_integrals(poly_a, u_start, u_end, c, s, tx - ox, ty - oy)
+    on_b = _arc_integrals(poly_b, v_end, v_start, 1.0, 0.0, -ox, -oy)
+    twice_area += closing[0] + on_a[0] + on_b[0]
+    x2_dy += closing[1] + on_a[1] + on_b[1]
+    y2_dx += closing[2] + on_a[2] + on_b[2]
     return 0.5 * twice_area, 0.5 * x2_dy, -0.5 * y2_dx
 
 
