@@ -6,8 +6,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.signal import find_peaks
 
-from kneesim.analysis.resonance import find_resonances, quadratic_vertex
+from kneesim.analysis.resonance import find_resonances, prominent_peaks, quadratic_vertex
 from kneesim.errors import KneesimUserError
 from kneesim.model.knee import FIBRE_NAMES
 from kneesim.study import hashing
@@ -154,6 +157,19 @@ def test_peaks_are_located_between_grid_points():
     assert peak.grid_frequency_hz == 30.0
     assert abs(peak.frequency_hz - true_f) < 0.5  # the grid alone is 0.9 Hz off
     assert peak.height >= peak.grid_height
+
+
+@settings(max_examples=500, deadline=None)
+@given(values=st.lists(st.integers(0, 6), min_size=0, max_size=30),
+       min_prominence=st.sampled_from([0.0, 0.5, 1.0, 2.5]))  # fmt: skip
+def test_prominent_peaks_are_scipy_s(values, min_prominence):
+    """The peaks and prominences are those of ``scipy.signal.find_peaks`` (small integers,
+    so flat tops, equal neighbours and ties of the bases all occur)."""
+    r = np.array(values, dtype=float)
+    expected, props = find_peaks(r, prominence=min_prominence)
+    indices, prominences = prominent_peaks(r, min_prominence)
+    np.testing.assert_array_equal(indices, expected)
+    np.testing.assert_array_equal(prominences, props["prominences"])
 
 
 def test_monotone_response_has_only_an_edge_maximum_and_nan_is_dropped():

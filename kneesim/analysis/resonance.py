@@ -2,8 +2,11 @@
 
 A sweep samples the relative amplitude ``R(f)`` at a few excitation frequencies (thesis
 Table 6: 2.5 to 5 Hz apart). A peak is an interior local maximum of the sampled curve whose
-prominence (height above the higher of the two neighbouring minima, as in
-``scipy.signal.peak_prominences``) is at least ``min_prominence``. Its frequency and height
+prominence (height above the higher of the two neighbouring minima) is at least
+``min_prominence``; :func:`prominent_peaks` finds them as ``scipy.signal.find_peaks(r,
+prominence=...)`` defines them (the tests check it against scipy), without importing
+``scipy.signal``, which takes about a second (it loads ``scipy.stats``) at the end of every
+sweep. Its frequency and height
 are then refined by **quadratic interpolation**: the parabola through the peak sample and
 its two neighbours (Lagrange form, valid on an uneven grid),
 
@@ -91,6 +94,50 @@ def quadratic_vertex(f: ArrayLike, r: ArrayLike) -> tuple[float, float]:
     return f1 + offset, r1 + d1 * offset + curvature * offset**2
 
 
+def local_maxima(r: np.ndarray) -> np.ndarray:
+    """Indices of the interior local maxima of ``r``: samples higher than the sample before
+    them and than the first different sample after them. A flat top of several equal samples
+    counts once, at its middle (rounded down), as in ``scipy.signal.find_peaks``."""
+    peaks = []
+    i, last = 1, len(r) - 1
+    while i < last:
+        if r[i - 1] < r[i]:
+            ahead = i + 1
+            while ahead < last and r[ahead] == r[i]:
+                ahead += 1
+            if r[ahead] < r[i]:
+                peaks.append((i + ahead - 1) // 2)
+                i = ahead
+        i += 1
+    return np.array(peaks, dtype=np.int64)
+
+
+def prominence(r: np.ndarray, peak: int) -> float:
+    """Height of ``r[peak]`` above the higher of its two bases: on each side, the lowest
+    sample before the signal ends or rises above the peak (``scipy.signal.peak_prominences``
+    without a window)."""
+    height = r[peak]
+    bases = []
+    for step in (-1, 1):
+        lowest = height
+        i = peak
+        while 0 <= i < len(r) and r[i] <= height:
+            lowest = min(lowest, r[i])
+            i += step
+        bases.append(lowest)
+    return float(height - max(bases))
+
+
+def prominent_peaks(r: np.ndarray, min_prominence: float) -> tuple[np.ndarray, np.ndarray]:
+    """Interior local maxima of ``r`` of at least ``min_prominence``, and their prominences
+    (``scipy.signal.find_peaks(r, prominence=min_prominence)``)."""
+    r = np.asarray(r, dtype=float)
+    candidates = local_maxima(r)
+    prominences = np.array([prominence(r, int(k)) for k in candidates])
+    keep = prominences >= min_prominence
+    return candidates[keep], prominences[keep]
+
+
 def find_resonances(
     frequency_hz: ArrayLike, relative_amplitude: ArrayLike,
     min_prominence: float = DEFAULT_MIN_PROMINENCE,
@@ -124,20 +171,15 @@ def find_resonances(
     peaks: list[Peak] = []
     if len(f) < 2:
         return peaks
-    # Imported here, not at the top: scipy.signal takes about 1.2 s to import (it loads
-    # scipy.stats), and every worker process imports this module without finding a peak.
-    from scipy.signal import find_peaks
-
-    indices, props = find_peaks(r, prominence=min_prominence)
-    for k, prominence in zip(indices, props["prominences"], strict=True):
+    indices, prominences = prominent_peaks(r, min_prominence)
+    for k, height_above in zip(indices, prominences, strict=True):
         fv, rv = quadratic_vertex(f[k - 1 : k + 2], r[k - 1 : k + 2])
         peaks.append(Peak(fv, rv, int(original[k]), float(f[k]), float(r[k]),
-                          float(prominence), False))  # fmt: skip
+                          float(height_above), False))  # fmt: skip
     k = int(np.argmax(r))
     if k in (0, len(r) - 1):
-        prominence = float(r[k] - np.min(r))
         peaks.append(Peak(float(f[k]), float(r[k]), int(original[k]), float(f[k]), float(r[k]),
-                          prominence, True))  # fmt: skip
+                          float(r[k] - np.min(r)), True))  # fmt: skip
     return peaks
 
 
