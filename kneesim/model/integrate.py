@@ -410,15 +410,9 @@ def integrate(
     if options.method not in INTEGRATORS:
         raise ValueError(f"unknown integrator {options.method!r}; use one of {list(INTEGRATORS)}")
     compiled, _state = right_side(data, scratch)  # _state: the record ``compiled`` points to
-    out = INTEGRATORS[options.method](*loop_arguments(compiled, t0, y0, t_eval, options,
-                                                      first_step))  # fmt: skip
+    out = INTEGRATORS[options.method](
+        compiled, float(t0), np.ascontiguousarray(y0, dtype=float),
+        np.ascontiguousarray(t_eval, dtype=float), options.rtol, options.atol,
+        options.max_step_s, options.max_steps, float(first_step),
+    )  # fmt: skip
     return Segment(*out)
-
-
-def loop_arguments(compiled, t0: float, y0: np.ndarray, t_eval: np.ndarray,
-                   options: SolverOptions, first_step: float = 0.0) -> tuple:  # fmt: skip
-    """The arguments :func:`integrate` passes a compiled loop, converted to the types the
-    loops are compiled for (:mod:`kneesim.model.prebuild` compiles them for these)."""
-    return (compiled, float(t0), np.ascontiguousarray(y0, dtype=float),
-            np.ascontiguousarray(t_eval, dtype=float), float(options.rtol), float(options.atol),
-            float(options.max_step_s), int(options.max_steps), float(first_step))  # fmt: skip

@@ -26,8 +26,6 @@ from numba.core.runtime import nrtdynmod
 from numba.experimental import structref
 from numba.extending import intrinsic, overload
 
-from kneesim.model.prebuild import ensure_built
-
 #: Index of the data pointer in numba's ``NRT_MemInfo`` record (refcount, destructor,
 #: destructor argument, data, size: ``numba.core.runtime.nrtdynmod``).
 _MEMINFO_DATA_FIELD = 3
@@ -163,12 +161,7 @@ _STATES_LOCK = threading.Lock()
 
 def kernel_state(data, scratch) -> KernelState:
     """The :class:`KernelState` of ``data`` and ``scratch`` (built at the first call for the
-    pair; the last :data:`STATES_KEPT` pairs are kept, holding their tuples alive).
-
-    The first call in a process first has the kernels of a version never used here compiled
-    in parallel processes (:func:`kneesim.model.prebuild.ensure_built`).
-    """
-    ensure_built()
+    pair; the last :data:`STATES_KEPT` pairs are kept, holding their tuples alive)."""
     key = (id(data), id(scratch))  # the kept tuples hold these ids while they are kept
     with _STATES_LOCK:
         found = _STATES.get(key)
