@@ -190,29 +190,19 @@ def test_sweep_of_another_exercise_is_a_user_error(tmp_path):
         load_sweep_scenario(path)
 
 
-SERIAL_IN_A_FRESH_PROCESS = """
-import sys
-from pathlib import Path
-from kneesim.study.schema import load_sweep_scenario
-from kneesim.study.sweep import ExecutionSettings, run_sweep
-path, out = Path(sys.argv[1]), Path(sys.argv[2])
-scenario, _ = load_sweep_scenario(path)
-run_sweep(scenario, path, out, execution=ExecutionSettings())
-"""
-
-
 @pytest.mark.slow
 def test_dask_and_process_pool_match_the_serial_sweep(swept, tmp_path):
     """The pool's and Dask's results are bitwise the serial sweep's. The serial reference
-    runs in a fresh process, as their workers do, which loads the kernels this process
-    compiled or loaded: a process that compiled them itself runs numba's in-memory code,
-    which can differ from the cached code at the rounding level (docs/speed.md, "A parallel
-    first build"; the in-process serial run differed by up to 5e-6 on a cold cache)."""
+    runs in a fresh process (``kneesim run``), as their workers do, which loads the kernels
+    this process compiled or loaded: a process that compiled them itself runs numba's
+    in-memory code, which can differ from the cached code at the rounding level
+    (docs/speed.md, "A parallel first build"; the in-process serial run differed by up to
+    5e-6 on a cold cache)."""
     pytest.importorskip("distributed")
     path, _ = swept
-    reference = tmp_path / "serial.h5"
-    subprocess.run([sys.executable, "-c", SERIAL_IN_A_FRESH_PROCESS, str(path), str(reference)],
-                   check=True)  # fmt: skip
+    reference = tmp_path / "serial.h5"  # the scenario's executor: one process, serial
+    subprocess.run([*KNEESIM, "run", str(path), "-o", str(reference)], check=True,
+                   capture_output=True)  # fmt: skip
     for name, execution in (("pool", ExecutionSettings(workers=2)),
                             ("dask", ExecutionSettings(executor="dask", workers=2))):  # fmt: skip
         out = tmp_path / f"{name}.h5"

@@ -27,7 +27,7 @@ from kneesim.exercises.nervous_leg_sweep import FrequencyResponseSweep
 from kneesim.exercises.seated import SeatedEquilibrium, seated_start
 from kneesim.model.assemble import AssembledModel, Pinned, assemble, initial_state
 from kneesim.model.integrate import SolverOptions, integrate
-from kneesim.model.kernel import excitation_displacement
+from kneesim.model.kernel import contact_undamped, excitation_displacement
 from kneesim.model.knee import KneeModel
 from kneesim.model.record import record_details, record_poses
 from kneesim.output.plots import (
@@ -234,8 +234,7 @@ def _not_steady_message(settings: NervousLegSettings, tracker: SteadyStateTracke
 
 def is_undamped(model: AssembledModel) -> bool:
     """Whether nothing in ``model`` dissipates: no viscoelastic fibre, no contact damping."""
-    d = model.data
-    return not (np.any(d.fibre_visco[:, 0] > 0.0) or np.any(d.contact_law[:, 1] > 0.0))
+    return contact_undamped(model.data) and not np.any(model.data.fibre_visco[:, 0] > 0.0)
 
 
 def _last_change(tracker: SteadyStateTracker) -> float:

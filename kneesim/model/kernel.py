@@ -61,6 +61,9 @@ from kneesim.model.state import (
 
 FIXED, PINNED, FREE = 0, 1, 2
 
+#: Columns of ``KernelData.contact_law``: stiffness k [N/m^2] and damping beta [s/m].
+CONTACT_STIFFNESS, CONTACT_DAMPING = 0, 1
+
 # Columns of the per-fibre detail array.
 FIB_LENGTH, FIB_STRAIN, FIB_STRAIN_RATE, FIB_ELASTIC, FIB_ALPHA, FIB_FORCE, FIB_CLIPPED = range(7)
 FIBRE_FIELDS = 7
@@ -306,7 +309,7 @@ def add_contact_forces(data, pose, velocity, wrench, contact_out, regions, inter
     """
     for c in range(len(data.contact_law)):
         a, b = data.contact_body[c, 0], data.contact_body[c, 1]
-        k, beta = data.contact_law[c, 0], data.contact_law[c, 1]
+        k, beta = data.contact_law[c, CONTACT_STIFFNESS], data.contact_law[c, CONTACT_DAMPING]
         n = overlap_regions_into(data.contact_curves_a[c], pose[a], data.contact_curves_b[c],
                                  pose[b], regions, intersections, candidates)  # fmt: skip
         out = contact_out[c]
@@ -472,15 +475,19 @@ def evaluate_address(state: KernelState) -> int:
     return found
 
 
+def contact_undamped(data: KernelData) -> bool:
+    """Whether no contact pair has damping (the contact forces depend on the poses alone)."""
+    return bool(np.all(data.contact_law[:, CONTACT_DAMPING] == 0.0))
+
+
 def right_side(data: KernelData, scratch: Scratch) -> tuple[RightSide, KernelState]:
     """The :class:`RightSide` of ``data`` and ``scratch``, with the KernelState it points
     to (keep that referenced while a loop runs on it); built at the first call for the pair
     and kept with its state (:func:`~kneesim.model.state.kernel_state`)."""
     state = kernel_state(data, scratch)
     if state.right_side is None:
-        undamped = bool(np.all(data.contact_law[:, 1] == 0.0))
         state.right_side = RightSide(evaluate_address(state), state.address, scratch.qdd,
-                                     scratch.contact_wrench, undamped)  # fmt: skip
+                                     scratch.contact_wrench, contact_undamped(data))  # fmt: skip
     return state.right_side, state
 
 
